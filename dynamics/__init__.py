@@ -1,0 +1,1 @@
+"""dynamics package (work in progress)."""

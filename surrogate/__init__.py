@@ -1,0 +1,1 @@
+"""surrogate package (work in progress)."""
