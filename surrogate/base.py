@@ -1,0 +1,102 @@
+"""The stiffness-surrogate interface that the dynamics layer consumes.
+
+A surrogate maps (θ [deg], T [K]) to the support-system stiffness of the gyroscope's drive axis:
+the linear stiffness K [N/m] and the cubic stiffness Γ [N/m³] of F_re = K x + Γ x³ (paper eq. 15).
+"""
+
+from __future__ import annotations
+
+import warnings
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from surrogate.errors import OutOfDomainError
+
+
+@dataclass(frozen=True)
+class StiffnessValues:
+    """Stiffness evaluated at broadcast (θ, T) points.
+
+    Attributes
+    ----------
+    theta_deg, temperature_K : ndarray
+        The broadcast inputs, in degrees and kelvin.
+    K_N_per_m : ndarray
+        Linear stiffness in N/m.
+    Gamma_N_per_m3 : ndarray
+        Cubic stiffness in N/m³.
+    """
+
+    theta_deg: NDArray[np.float64]
+    temperature_K: NDArray[np.float64]
+    K_N_per_m: NDArray[np.float64]
+    Gamma_N_per_m3: NDArray[np.float64]
+
+
+class StiffnessSurrogate(ABC):
+    """A model of K(θ, T) and Γ(θ, T) with a validity domain and provenance.
+
+    Subclasses implement :meth:`_evaluate` on validated, broadcast float arrays.
+    """
+
+    #: Reference that pins this model exactly, e.g. ``"zhang2022@1"`` or ``"fem-paper@3"``.
+    ref: str
+    #: Validity domain: ``{"theta_deg": (lo, hi), "temperature_K": (lo, hi)}``.
+    domain: Mapping[str, tuple[float, float]]
+    #: Where the model came from (campaign id, checksums, versions, publication...).
+    provenance: Mapping[str, Any]
+
+    def evaluate(self, theta_deg: ArrayLike, temperature_K: ArrayLike, *,
+                 extrapolate: bool = False) -> StiffnessValues:
+        """Evaluate K [N/m] and Γ [N/m³] at θ [deg] and T [K] (broadcast together).
+
+        Raises
+        ------
+        ValueError
+            If an input is not finite or T <= 0 K.
+        OutOfDomainError
+            If a point lies outside `domain` and `extrapolate` is False. With `extrapolate=True`
+            a :class:`UserWarning` is issued instead.
+        """
+        theta, temp = np.broadcast_arrays(np.asarray(theta_deg, dtype=float),
+                                          np.asarray(temperature_K, dtype=float))
+        if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(temp))):
+            raise ValueError(f"theta_deg and temperature_K must be finite numbers; got "
+                             f"theta_deg={theta_deg!r}, temperature_K={temperature_K!r}.")
+        if np.any(temp <= 0.0):
+            raise ValueError(f"temperature_K must be > 0 K (absolute temperature); got {temperature_K!r}.")
+        outside = self._outside_domain(theta, temp)
+        if outside:
+            if not extrapolate:
+                raise OutOfDomainError(f"{outside} is outside the validity domain of surrogate "
+                                       f"{self.ref!r} ({self._domain_text()}); pass extrapolate=True "
+                                       "to evaluate anyway.")
+            warnings.warn(f"extrapolating surrogate {self.ref!r}: {outside} is outside "
+                          f"{self._domain_text()}", UserWarning, stacklevel=2)
+        K, gamma = self._evaluate(theta.astype(float), temp.astype(float))
+        return StiffnessValues(theta_deg=theta, temperature_K=temp,
+                               K_N_per_m=np.asarray(K, dtype=float),
+                               Gamma_N_per_m3=np.asarray(gamma, dtype=float))
+
+    @abstractmethod
+    def _evaluate(self, theta_deg: NDArray[np.float64],
+                  temperature_K: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Return (K [N/m], Γ [N/m³]) on validated, broadcast arrays."""
+
+    def _domain_text(self) -> str:
+        return ", ".join(f"{k} in [{lo:g}, {hi:g}]" for k, (lo, hi) in self.domain.items())
+
+    def _outside_domain(self, theta: NDArray[np.float64], temp: NDArray[np.float64]) -> str:
+        """Describe the first out-of-domain input, or return '' if all points are inside."""
+        # A small relative slack absorbs the rounding of grid ends such as -2 + 50 * 0.08.
+        for name, values in (("theta_deg", theta), ("temperature_K", temp)):
+            lo, hi = self.domain[name]
+            slack = 1e-9 * max(abs(lo), abs(hi), 1.0)
+            bad = values[(values < lo - slack) | (values > hi + slack)]
+            if bad.size:
+                return f"{name}={float(bad.flat[0])!r}"
+        return ""
