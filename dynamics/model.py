@@ -1,0 +1,306 @@
+"""Gyroscope parameters (Table 1) and the model built from them at an operating point.
+
+The model takes its support stiffness K(θ, T), Γ(θ, T) from any object with the stiffness-surrogate
+interface (``surrogate.load("zhang2022")`` by default), so an FEM-fitted surrogate plugs in unchanged.
+
+Readings taken from ../shared/reference/equations.md §(c):
+
+- θ is in degrees in K and Γ (eq. 16, via the surrogate) and in radians in c1…c7 (item 5).
+- ξ = 1/Q at every θ (item 6; one Q for both axes, item 21).
+- M = m_p + 2 m_i does not change with θ; the modes are matched (ω_y = ω_x) (item 21).
+- N is the literal number of fingers per side; ``force_factor`` multiplies it (the ``Nfac`` switch
+  of item 7, default 1), which scales every electrostatic force through E.
+- g = d + hθ is the mean finger gap and w − hθ the mean finger width (eq. 13).
+
+Non-dimensional groups (eqs. 13, 18, 20):
+    ω_x² = K/M, γ = Γ x0²/K, G = 2 m_p ω_z/(M ω_x), ξ = 1/Q, E = N_eff η V_D²/(2 K x0), β = V_A/V_D,
+    c1 = h/g, c2 = π/g [1/m], c3 = h(w − hθ) [m²], c4 = c1 + [1 + ln(1 + πc1 + ln(1 + πc1))]/π,
+    c5 = 1 + c2 l, c6 = c2 x0, c7 = c3/x0², b = analytic Taylor coefficients b0..b6 of f(X).
+
+>>> m = GyroscopeModel()
+>>> round(m.K_N_per_m, 3), round(m.f_x_Hz, 1)
+(340.711, 2999.9)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import numpy as np
+
+from dynamics.electrostatics import taylor_coefficients
+from dynamics.errors import ParameterError
+
+__all__ = ["GyroscopeParameters", "NondimParams", "GyroscopeModel", "build_model", "TABLE1_SOURCE"]
+
+TABLE1_SOURCE = ("Zhang L., Zhang H., Li X., Ji Y., Micromachines 13 (2022) 1569, Table 1 "
+                 "(doi:10.3390/mi13101569); beam geometry also Fig. 4")
+
+
+@dataclass(frozen=True)
+class GyroscopeParameters:
+    """Geometry, masses and damping of the gyroscope, in SI units (defaults: paper Table 1).
+
+    ``comb_gap_x0_m`` must equal ``finger_length_m − overlap_length_m`` (eq. 10: x0 = L_b − L).
+    ``force_factor`` multiplies ``fingers_per_side`` in every electrostatic force (equations.md §(c)7).
+    The beam dimensions are documentation of where K, Γ come from; the model takes K and Γ from the
+    stiffness surrogate, not from them.
+    """
+
+    proof_mass_kg: float = 0.697e-6
+    frame_mass_kg: float = 0.131e-6
+    permittivity_F_per_m: float = 8.85e-12
+    thickness_m: float = 80e-6
+    comb_gap_x0_m: float = 30e-6
+    finger_gap_m: float = 4e-6
+    finger_width_m: float = 12e-6
+    finger_length_m: float = 80e-6
+    overlap_length_m: float = 50e-6
+    fingers_per_side: int = 200
+    quality_factor: float = 116.95
+    inner_beam_length_m: float = 1660e-6
+    outer_beam_length_m: float = 800e-6
+    beam_width_m: float = 15e-6
+    force_factor: float = 1.0
+    source: str = TABLE1_SOURCE
+
+    def __post_init__(self) -> None:
+        for fld in dataclasses.fields(self):
+            if fld.name == "source":
+                continue
+            value = getattr(self, fld.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+                    or not math.isfinite(value) or value <= 0:
+                raise ParameterError(f"GyroscopeParameters.{fld.name} must be a finite number > 0; "
+                                     f"got {value!r}.")
+        if int(self.fingers_per_side) != self.fingers_per_side:
+            raise ParameterError(f"GyroscopeParameters.fingers_per_side must be a whole number; "
+                                 f"got {self.fingers_per_side!r}.")
+        expected = self.finger_length_m - self.overlap_length_m
+        if abs(self.comb_gap_x0_m - expected) > 1e-9 * self.finger_length_m:
+            raise ParameterError(f"comb_gap_x0_m={self.comb_gap_x0_m!r} must equal finger_length_m − "
+                                 f"overlap_length_m = {expected!r} (eq. 10).")
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "GyroscopeParameters":
+        """Build from a mapping; unknown keys are an error, missing keys take Table-1 defaults."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ParameterError(f"Unknown key(s) in GyroscopeParameters: {unknown}. Known: {sorted(known)}.")
+        return cls(**dict(data))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-able dict of all fields."""
+        return dataclasses.asdict(self)
+
+    @property
+    def total_mass_kg(self) -> float:
+        """M = m_p + 2 m_i (eq. 8) in kg."""
+        return self.proof_mass_kg + 2.0 * self.frame_mass_kg
+
+
+@dataclass(frozen=True)
+class NondimParams:
+    """Non-dimensional groups of eqs. (17)–(20) (field names are a contract with dynamics.slowflow)."""
+
+    gamma: float
+    G: float
+    xi: float
+    E: float
+    beta: float
+    c1: float
+    c2_per_m: float
+    c3_m2: float
+    c4: float
+    c5: float
+    c6: float
+    c7: float
+    b: tuple[float, ...]
+    x0_m: float
+    omega_x_rad_per_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-able dict (``b`` as a list)."""
+        d = dataclasses.asdict(self)
+        d["b"] = list(self.b)
+        return d
+
+    def replace(self, **changes: Any) -> "NondimParams":
+        """Copy with some groups changed (e.g. ``E=0`` to switch the electrostatics off)."""
+        return dataclasses.replace(self, **changes)
+
+
+def _finite(name: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number; got {value!r}.") from None
+    if not math.isfinite(v):
+        raise ParameterError(f"{name} must be finite; got {value!r}.")
+    if positive and v <= 0:
+        raise ParameterError(f"{name} must be > 0; got {value!r}.")
+    if nonneg and v < 0:
+        raise ParameterError(f"{name} must be >= 0; got {value!r}.")
+    return v
+
+
+def _load_stiffness(stiffness: Any) -> Any:
+    if stiffness is None:
+        stiffness = "zhang2022"
+    if isinstance(stiffness, str):
+        import surrogate  # lazy: keeps `import dynamics` light
+
+        return surrogate.load(stiffness)
+    if not hasattr(stiffness, "evaluate"):
+        raise ParameterError(f"stiffness must be a surrogate reference string or an object with "
+                             f"evaluate(theta_deg, temperature_K); got {type(stiffness).__name__}.")
+    return stiffness
+
+
+@dataclass(frozen=True, init=False)
+class GyroscopeModel:
+    """The gyroscope at one operating point (θ, T, V_D, V_A, ω_z).
+
+    Parameters
+    ----------
+    params : GyroscopeParameters, optional
+        Geometry, masses, Q (default: Table 1).
+    stiffness : surrogate or str, optional
+        Anything with ``evaluate(theta_deg, temperature_K, extrapolate=...)`` returning
+        ``K_N_per_m`` and ``Gamma_N_per_m3``; a string is passed to ``surrogate.load``
+        (default ``"zhang2022"``).
+    theta_deg : float
+        DRIE inclination angle in degrees (θ > 0 over-etching).
+    temperature_K : float
+        Temperature in kelvin.
+    vd_V, va_V : float
+        DC bias (> 0) and AC amplitude (>= 0) in volts.
+    omega_z_rad_per_s : float
+        Measured angular rate in rad/s.
+    stiffness_theta_deg : float, optional
+        Evaluate K and Γ at this angle instead of `theta_deg` (e.g. 0 to freeze the stiffness and
+        isolate the electrostatic inclination effect, paper Sec. 2.4). Default: `theta_deg`.
+    extrapolate : bool
+        Passed to the surrogate.
+
+    Raises
+    ------
+    ParameterError
+        For non-finite values, vd_V <= 0 or va_V < 0, or a geometry whose mean gap or finger width
+        is not positive at θ.
+    surrogate.OutOfDomainError
+        If (θ, T) is outside the surrogate's domain and `extrapolate` is False.
+    """
+
+    params: GyroscopeParameters
+    theta_deg: float
+    temperature_K: float
+    vd_V: float
+    va_V: float
+    omega_z_rad_per_s: float
+    stiffness_theta_deg: float
+    stiffness_ref: str
+    M_kg: float
+    K_N_per_m: float
+    Gamma_N_per_m3: float
+    omega_x_rad_per_s: float
+    f_x_Hz: float
+    damping_N_s_per_m: float
+    nondim: NondimParams
+    stiffness: Any = field(repr=False, compare=False)
+
+    def __init__(self, params: GyroscopeParameters | None = None, stiffness: Any = None,
+                 theta_deg: float = 0.0, temperature_K: float = 300.0, vd_V: float = 30.0,
+                 va_V: float = 10.0, omega_z_rad_per_s: float = 50.0, *,
+                 stiffness_theta_deg: float | None = None, extrapolate: bool = False) -> None:
+        prm = GyroscopeParameters() if params is None else params
+        if not isinstance(prm, GyroscopeParameters):
+            raise ParameterError(f"params must be a GyroscopeParameters; got {type(prm).__name__}.")
+        theta = _finite("theta_deg", theta_deg)
+        temp = _finite("temperature_K", temperature_K, positive=True)
+        vd = _finite("vd_V", vd_V, positive=True)
+        va = _finite("va_V", va_V, nonneg=True)
+        wz = _finite("omega_z_rad_per_s", omega_z_rad_per_s)
+        th_k = theta if stiffness_theta_deg is None else _finite("stiffness_theta_deg", stiffness_theta_deg)
+        provider = _load_stiffness(stiffness)
+        values = provider.evaluate(th_k, temp, extrapolate=extrapolate)
+        K = float(np.asarray(values.K_N_per_m))
+        Gamma = float(np.asarray(values.Gamma_N_per_m3))
+        if not (math.isfinite(K) and K > 0 and math.isfinite(Gamma)):
+            raise ParameterError(f"stiffness at theta_deg={th_k!r}, temperature_K={temp!r} must give a "
+                                 f"finite K > 0 and finite Gamma; got K={K!r}, Gamma={Gamma!r}.")
+
+        M = prm.total_mass_kg
+        omega_x = math.sqrt(K / M)
+        h, x0, l_ov = prm.thickness_m, prm.comb_gap_x0_m, prm.overlap_length_m
+        th_rad = math.radians(theta)
+        gap = prm.finger_gap_m + h * th_rad
+        width = prm.finger_width_m - h * th_rad
+        if gap <= 0 or width <= 0:
+            raise ParameterError(f"theta_deg={theta!r} gives a mean finger gap {gap:.3e} m and mean "
+                                 f"width {width:.3e} m; both must be > 0 (eq. 13).")
+        c1 = h / gap
+        c2 = math.pi / gap
+        c3 = h * width
+        c4 = c1 + (1.0 + math.log(1.0 + math.pi * c1 + math.log(1.0 + math.pi * c1))) / math.pi
+        c5 = 1.0 + c2 * l_ov
+        c6 = c2 * x0
+        c7 = c3 / x0**2
+        n_eff = prm.fingers_per_side * prm.force_factor
+        E = n_eff * prm.permittivity_F_per_m * vd**2 / (2.0 * K * x0)
+        nondim = NondimParams(
+            gamma=Gamma * x0**2 / K, G=2.0 * prm.proof_mass_kg * wz / (M * omega_x),
+            xi=1.0 / prm.quality_factor, E=E, beta=va / vd, c1=c1, c2_per_m=c2, c3_m2=c3, c4=c4,
+            c5=c5, c6=c6, c7=c7, b=tuple(float(v) for v in taylor_coefficients(c5, c6)),
+            x0_m=x0, omega_x_rad_per_s=omega_x)
+        set_ = object.__setattr__
+        for name, value in dict(
+                params=prm, theta_deg=theta, temperature_K=temp, vd_V=vd, va_V=va,
+                omega_z_rad_per_s=wz, stiffness_theta_deg=th_k,
+                stiffness_ref=str(getattr(provider, "ref", type(provider).__name__)), M_kg=M,
+                K_N_per_m=K, Gamma_N_per_m3=Gamma, omega_x_rad_per_s=omega_x,
+                f_x_Hz=omega_x / (2.0 * math.pi),
+                damping_N_s_per_m=M * omega_x / prm.quality_factor, nondim=nondim,
+                stiffness=provider).items():
+            set_(self, name, value)
+
+    def with_operating_point(self, **changes: Any) -> "GyroscopeModel":
+        """A new model with some of theta_deg, temperature_K, vd_V, va_V, omega_z_rad_per_s,
+        stiffness_theta_deg changed (same parameters and stiffness provider)."""
+        allowed = {"theta_deg", "temperature_K", "vd_V", "va_V", "omega_z_rad_per_s", "stiffness_theta_deg",
+                   "extrapolate"}
+        unknown = sorted(set(changes) - allowed)
+        if unknown:
+            raise ParameterError(f"Unknown operating-point key(s) {unknown}; allowed: {sorted(allowed)}.")
+        args: dict[str, Any] = dict(theta_deg=self.theta_deg, temperature_K=self.temperature_K,
+                                    vd_V=self.vd_V, va_V=self.va_V, omega_z_rad_per_s=self.omega_z_rad_per_s)
+        frozen = self.stiffness_theta_deg != self.theta_deg
+        args.update(changes)
+        if "stiffness_theta_deg" not in changes and frozen:
+            args["stiffness_theta_deg"] = self.stiffness_theta_deg
+        return GyroscopeModel(self.params, self.stiffness, **args)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able summary: operating point, dimensional quantities (SI) and non-dimensional groups."""
+        return {
+            "params": self.params.to_dict(), "theta_deg": self.theta_deg,
+            "temperature_K": self.temperature_K, "vd_V": self.vd_V, "va_V": self.va_V,
+            "omega_z_rad_per_s": self.omega_z_rad_per_s, "stiffness_theta_deg": self.stiffness_theta_deg,
+            "stiffness_ref": self.stiffness_ref, "M_kg": self.M_kg, "K_N_per_m": self.K_N_per_m,
+            "Gamma_N_per_m3": self.Gamma_N_per_m3, "omega_x_rad_per_s": self.omega_x_rad_per_s,
+            "f_x_Hz": self.f_x_Hz, "damping_N_s_per_m": self.damping_N_s_per_m,
+            "nondim": self.nondim.to_dict(),
+        }
+
+
+def build_model(params: GyroscopeParameters | None = None, stiffness: Any = None, *,
+                theta_deg: float = 0.0, temperature_K: float = 300.0, vd_V: float = 30.0,
+                va_V: float = 10.0, omega_z_rad_per_s: float = 50.0,
+                stiffness_theta_deg: float | None = None, extrapolate: bool = False) -> GyroscopeModel:
+    """Keyword-only builder for :class:`GyroscopeModel` (same arguments)."""
+    return GyroscopeModel(params, stiffness, theta_deg, temperature_K, vd_V, va_V, omega_z_rad_per_s,
+                          stiffness_theta_deg=stiffness_theta_deg, extrapolate=extrapolate)

@@ -1,0 +1,133 @@
+"""Model parameters, non-dimensional groups and electrostatics against independent checks."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dynamics import electrostatics as es
+from dynamics.errors import ParameterError
+from dynamics.model import GyroscopeModel, GyroscopeParameters, NondimParams, build_model
+
+
+def test_table1_model_groups_match_hand_computation():
+    m = GyroscopeModel()
+    M = 0.697e-6 + 2 * 0.131e-6
+    assert m.M_kg == pytest.approx(M, rel=1e-15)
+    assert m.K_N_per_m == pytest.approx(340.711, rel=1e-5)  # eq. 16 at θ=0, 300 K (Fig. 5 check)
+    p = m.nondim
+    assert p.omega_x_rad_per_s == pytest.approx(math.sqrt(m.K_N_per_m / M), rel=1e-14)
+    assert p.xi == pytest.approx(1 / 116.95)
+    assert p.c1 == pytest.approx(80 / 4)  # h/d at θ=0
+    assert p.c7 == pytest.approx(80e-6 * 12e-6 / 30e-6**2)
+    assert p.E == pytest.approx(200 * 8.85e-12 * 30**2 / (2 * m.K_N_per_m * 30e-6), rel=1e-14)
+    assert p.G == pytest.approx(2 * 0.697e-6 * 50 / (M * p.omega_x_rad_per_s))
+    assert p.beta == pytest.approx(1 / 3)
+
+
+def test_theta_in_radians_in_c1_and_degrees_in_stiffness():
+    m = GyroscopeModel(theta_deg=1.0)
+    assert m.nondim.c1 == pytest.approx(80e-6 / (4e-6 + 80e-6 * math.radians(1.0)))
+    assert m.K_N_per_m / GyroscopeModel().K_N_per_m == pytest.approx(0.752, abs=1e-3)  # equations.md §2.3
+
+
+def test_frozen_stiffness_keeps_k_but_changes_electrostatics():
+    m = GyroscopeModel(theta_deg=2.0, stiffness_theta_deg=0.0)
+    assert m.K_N_per_m == pytest.approx(GyroscopeModel().K_N_per_m)
+    assert m.nondim.c1 < GyroscopeModel().nondim.c1
+    assert m.with_operating_point(vd_V=10.0).stiffness_theta_deg == 0.0
+
+
+def test_force_factor_scales_E_only():
+    base = GyroscopeModel().nondim
+    doubled = GyroscopeModel(GyroscopeParameters(force_factor=2.0)).nondim
+    assert doubled.E == pytest.approx(2 * base.E, rel=1e-14)
+    assert doubled.c7 == base.c7 and doubled.gamma == base.gamma
+
+
+def test_parameters_round_trip_and_unknown_key():
+    prm = GyroscopeParameters(quality_factor=200.0)
+    assert GyroscopeParameters.from_dict(prm.to_dict()) == prm
+    with pytest.raises(ParameterError, match="Unknown key"):
+        GyroscopeParameters.from_dict({"q_factor": 3})
+    assert isinstance(GyroscopeModel().nondim, NondimParams)
+    assert build_model(vd_V=20.0).to_dict()["nondim"]["beta"] == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"vd_V": 0.0}, "vd_V must be > 0"), ({"vd_V": -5.0}, "vd_V must be > 0"),
+    ({"va_V": -1.0}, "va_V must be >= 0"), ({"theta_deg": float("nan")}, "theta_deg must be finite"),
+])
+def test_bad_operating_point(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        GyroscopeModel(**kwargs)
+
+
+def test_theta_outside_surrogate_domain():
+    import surrogate
+
+    with pytest.raises(surrogate.OutOfDomainError, match="theta_deg=3.0"):
+        GyroscopeModel(theta_deg=3.0)
+
+
+def test_bad_parameters():
+    with pytest.raises(ParameterError, match="quality_factor must be a finite number > 0"):
+        GyroscopeParameters(quality_factor=0.0)
+    with pytest.raises(ParameterError, match="comb_gap_x0_m"):
+        GyroscopeParameters(comb_gap_x0_m=20e-6)
+
+
+def test_capacitance_gradient_matches_finite_difference():
+    # eq. (11) closed form against a central difference of eqs. (9)-(10); FD error ~h^2 C''' ~ 1e-11.
+    for theta in (-1.0, 0.0, 2.0):
+        m = GyroscopeModel(theta_deg=theta)
+        x = np.array([-20e-6, -5e-6, 0.0, 5e-6, 20e-6])
+        h = 1e-10
+        fd = (es.comb_capacitance_F(x + h, m) - es.comb_capacitance_F(x - h, m)) / (2 * h)
+        np.testing.assert_allclose(fd, es.capacitance_gradient_F_per_m(x, m), rtol=1e-8)
+
+
+def test_taylor_coefficients_match_cauchy_integral():
+    # Independent: b_k = (1/2πi)∮ f(z) z^-(k+1) dz by FFT on |z| = 0.5 (inside the radius ≈ 1.69).
+    for theta in (-2.0, 0.0, 2.0):
+        p = GyroscopeModel(theta_deg=theta).nondim
+        r, n = 0.5, 64
+        z = r * np.exp(2j * np.pi * np.arange(n) / n)
+        s = p.c5 + p.c6 * z
+        coeffs = (np.fft.fft((1 + 1 / s) / (s + np.log(s))) / n).real[:7] / r ** np.arange(7)
+        np.testing.assert_allclose(p.b, coeffs, rtol=1e-10, atol=1e-16)
+
+
+def test_taylor_error_below_paper_bound():
+    # Claim 5 (Fig. 10): analytic sextic stays within 3 % on |X| <= 1 (we get 2.24 %, §(c)19).
+    p = GyroscopeModel().nondim
+    err = es.taylor_relative_error(np.linspace(-1, 1, 2001), p.c5, p.c6)
+    assert 0.02 < np.max(np.abs(err)) < 0.03
+    assert np.max(np.abs(err[np.abs(np.linspace(-1, 1, 2001)) < 0.3])) < 1e-3
+
+
+def test_forces_odd_symmetry_taylor_agreement_and_derivatives():
+    p = GyroscopeModel().nondim
+    Y = np.linspace(-0.6, 0.6, 13)
+    np.testing.assert_allclose(es.sense_force(-Y, p), -es.sense_force(Y, p), atol=1e-18)
+    c = np.cos(np.linspace(0, 2 * np.pi, 13))
+    np.testing.assert_allclose(es.drive_force(-Y, -c, p), -es.drive_force(Y, c, p), atol=1e-18)
+    # Taylor forms differ only through f ≈ sextic: small at small X.
+    small = np.linspace(-0.1, 0.1, 9)
+    np.testing.assert_allclose(es.drive_force_taylor(small, 0.3, p), es.drive_force(small, 0.3, p),
+                               rtol=1e-6, atol=1e-12)
+    h = 1e-6
+    for X in (-0.5, 0.1, 0.8):
+        fd = (es.drive_force(X + h, 0.4, p) - es.drive_force(X - h, 0.4, p)) / (2 * h)
+        assert es.drive_force_derivative(X, 0.4, p) == pytest.approx(fd, rel=1e-6)
+        fd = (es.sense_force(X + h, p) - es.sense_force(X - h, p)) / (2 * h)
+        assert es.sense_force_derivative(X, p) == pytest.approx(fd, rel=1e-6)
+
+
+def test_import_dynamics_is_light():
+    code = "import dynamics, sys; assert not {'skfem', 'sklearn'} & set(sys.modules), sys.modules.keys()"
+    subprocess.run([sys.executable, "-c", code], check=True)
