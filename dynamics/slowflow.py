@@ -1,0 +1,410 @@
+"""Averaged (slow-flow) equations of the drive and sense oscillators, paper eqs. (25)–(28).
+
+The periodic solutions X = A1 cos(Ωτ + θ1), Y = A2 cos(Ωτ + θ2) of eq. (17) (Ω² = 1 + σ) are
+described internally in Cartesian quadratures
+
+    X = p1 cos Ωτ + q1 sin Ωτ,   (p1, q1) = (A1 cos θ1, −A1 sin θ1),
+
+(likewise (p2, q2) for Y), which are smooth through A = 0. Writing R_X = F_EX + σX − γX³ − ξX' and
+R_Y = F_EY + σY − γY³ − ξY' − GX' (eq. 26, leading minus restored, equations.md §(c)13),
+first-order averaging gives
+
+    p' = −(1/Ω)⟨R sin Ωτ⟩,   q' = (1/Ω)⟨R cos Ωτ⟩,
+
+with ⟨·⟩ the mean over one forcing period. Two independent evaluations are provided:
+
+* :func:`polar_rates_closed_form` — the paper's closed form (27)–(28) in (A, θ), with the readings of
+  equations.md §(c)9–12 (F_X11 sign as printed, cos²θ1, one c1, A2 in F_Y12). The fractional terms
+  (28) are evaluated in an algebraically equivalent cancellation-free form.
+* :class:`SlowFlow` — the same averages by trapezoidal quadrature of the pointwise forces over one
+  period (spectrally accurate for periodic analytic integrands), for either the sextic Taylor forces
+  (eq. 24) or the exact comb forces (eq. 19). Because X is linear in (p, q), the Jacobian and second
+  derivatives of the slow flow are quadratures of the pointwise force derivatives, so they are exact to
+  quadrature accuracy (no finite differences). These are what continuation and the transition sets use.
+
+Every rate here is in units of 1/τ (τ = ω_x t); amplitudes are in units of the comb gap x0.
+The state vector is z = (p1, q1, p2, q2); steady states solve S(z, σ) = Ω z' = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "FORCE_MODELS",
+    "SlowFlow",
+    "amplitude_phase",
+    "cartesian_from_polar",
+    "cartesian_rates_closed_form",
+    "comb_force_derivatives",
+    "fractional_terms_as_printed",
+    "polar_rates_closed_form",
+]
+
+#: Force models understood by :class:`SlowFlow`: the sextic Taylor form (24) or the exact form (19).
+FORCE_MODELS = ("taylor", "exact")
+
+Array = NDArray[np.float64]
+
+
+def _check_force_model(force_model: str) -> None:
+    if force_model not in FORCE_MODELS:
+        raise ValueError(f"force_model must be one of {list(FORCE_MODELS)}; got {force_model!r}.")
+
+
+# ---------------------------------------------------------------------------------------------------
+# Pointwise forces and their X-derivatives
+# ---------------------------------------------------------------------------------------------------
+
+def _f_exact_derivatives(params: Any, X: Array, order: int) -> list[Array]:
+    """f(X) = g(u) = (1 + 1/u)/(u + ln u), u = c5 + c6 X (eq. 20) and its X-derivatives 0..order."""
+    u = params.c5 + params.c6 * X
+    N, N1, N2, N3 = 1.0 + 1.0 / u, -1.0 / u**2, 2.0 / u**3, -6.0 / u**4
+    D, D1, D2, D3 = u + np.log(u), 1.0 + 1.0 / u, -1.0 / u**2, 2.0 / u**3
+    g = N / D
+    out = [g]
+    if order >= 1:
+        g1 = (N1 - g * D1) / D
+        out.append(params.c6 * g1)
+    if order >= 2:
+        g2 = (N2 - 2.0 * g1 * D1 - g * D2) / D
+        out.append(params.c6**2 * g2)
+    if order >= 3:
+        g3 = (N3 - 3.0 * g2 * D1 - 3.0 * g1 * D2 - g * D3) / D
+        out.append(params.c6**3 * g3)
+    return out
+
+
+def _f_taylor_derivatives(params: Any, X: Array, order: int) -> list[Array]:
+    """Sextic Taylor polynomial b0 + … + b6 X⁶ of f (eq. 23) and its X-derivatives 0..order."""
+    poly = np.polynomial.Polynomial(np.asarray(params.b, dtype=float))
+    return [poly.deriv(k)(X) if k else poly(X) for k in range(order + 1)]
+
+
+def comb_force_derivatives(params: Any, X: ArrayLike, cos_phase: ArrayLike, beta: float, *,
+                           force_model: str = "taylor", order: int = 0) -> list[Array]:
+    """Non-dimensional comb force F(X, cos Ωτ) of eq. (19) and its X-derivatives up to `order`.
+
+    F = 4c4βE c + c1E[f(X)(1 + βc)² − f(−X)(1 − βc)²] + c7E[(1 + βc)²/(1 − X)² − (1 − βc)²/(1 + X)²]
+    with c = cos Ωτ. With β = params.beta this is F_EX; with β = 0 it is F_EY (the c4 term vanishes).
+    With ``force_model="taylor"`` f is replaced by its sextic Taylor polynomial, which is exactly
+    eq. (24) (2·odd(f)(1 + β²c²) + 4βc·even(f)).
+
+    Returns
+    -------
+    list of ndarray
+        ``[F, dF/dX, …, d^order F/dX^order]``, broadcast over `X` and `cos_phase`.
+    """
+    _check_force_model(force_model)
+    X = np.asarray(X, dtype=float)
+    c = np.asarray(cos_phase, dtype=float)
+    E, c1, c7 = params.E, params.c1, params.c7
+    fd = _f_taylor_derivatives if force_model == "taylor" else _f_exact_derivatives
+    f_plus, f_minus = fd(params, X, order), fd(params, -X, order)
+    wp, wm = (1.0 + beta * c) ** 2, (1.0 - beta * c) ** 2
+    out = []
+    for k in range(order + 1):
+        sign = (-1.0) ** k
+        fact = math.factorial(k + 1)
+        val = c1 * E * (f_plus[k] * wp - sign * f_minus[k] * wm)
+        val = val + c7 * E * fact * (wp / (1.0 - X) ** (k + 2) - sign * wm / (1.0 + X) ** (k + 2))
+        if k == 0:
+            val = val + 4.0 * params.c4 * beta * E * c
+        out.append(val)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------
+# Closed form (27)–(28)
+# ---------------------------------------------------------------------------------------------------
+
+def _fractional_x(params: Any, A: Array, th: Array, Omega: Array) -> tuple[Array, Array]:
+    """F_X11 and F_X12 of eq. (28), cancellation-free (1 − s = A²/(1 + s), s = √(1 − A²))."""
+    E, b, c7 = params.E, params.beta, params.c7
+    s = np.sqrt(1.0 - A**2)
+    ct, st = np.cos(th), np.sin(th)
+    one_m_s_over_A2 = 1.0 / (1.0 + s)                       # (1 − s)/A²
+    fx11 = -(4.0 * c7 * E * b * st / (Omega * s)) * (one_m_s_over_A2 + b * ct * A * one_m_s_over_A2**2)
+    # (1/s³ − 2/s + 1)/A² = [2 − (s² + s + 1)/(1 + s)]/s³ ; (1/s³ − 3/s + 2)/A³ = A(1 + 2s)/((1 + s)² s³)
+    t_beta = (2.0 - (s**2 + s + 1.0) / (1.0 + s)) / s**3
+    t_cos2 = A * (1.0 + 2.0 * s) / ((1.0 + s) ** 2 * s**3)
+    t_sin2 = A / ((1.0 + s) ** 2 * s)                        # (2 − A² − 2s)/(A³ s)
+    fx12 = -(2.0 * c7 * E / Omega) * (A / s**3 + 2.0 * b * ct * t_beta
+                                      + b**2 * ct**2 * t_cos2 + b**2 * st**2 * t_sin2)
+    return fx11, fx12
+
+
+def fractional_terms_as_printed(params: Any, A1: ArrayLike, theta1: ArrayLike, A2: ArrayLike,
+                                sigma: ArrayLike) -> tuple[Array, Array, Array]:
+    """F_X11, F_X12, F_Y12 in the paper's own arrangement of eq. (28) (cancels badly as A → 0).
+
+    Kept to check that the cancellation-free form used by :func:`polar_rates_closed_form` is the
+    same function.
+    """
+    A, th, A2 = (np.asarray(v, dtype=float) for v in (A1, theta1, A2))
+    Om = np.sqrt(1.0 + np.asarray(sigma, dtype=float))
+    E, b, c7 = params.E, params.beta, params.c7
+    s1, s2, ct, st = np.sqrt(1 - A**2), np.sqrt(1 - A2**2), np.cos(th), np.sin(th)
+    fx11 = (4 * E * b * c7 * ((A - b * A**2 * ct + 2 * b * ct) * s1 + 2 * b * A**2 * ct + A**3
+                              - 2 * b * ct - A) * st / (Om * A**3 * (A**2 - 1)))
+    fx12 = -2 * c7 * E * (b**2 * ((6 * A**2 - A**4 - 4) * s1 + 4 * A**4 - 8 * A**2 + 4) * ct**2
+                          + b * (2 * A**5 - 4 * A**3 + 2 * A + (4 * A**3 - 2 * A) * s1) * ct
+                          + b**2 * ((A**4 - 3 * A**2 + 2) * s1 - 2 * A**4 + 4 * A**2 - 2)
+                          + A**4 * s1) / (Om * A**3 * (1 - A**2) ** 2)
+    fy12 = -2 * c7 * E * A2 * s2 / ((1 - A2**2) ** 2 * Om)
+    return fx11, fx12, fy12
+
+
+def polar_rates_closed_form(params: Any, A1: ArrayLike, theta1: ArrayLike, A2: ArrayLike,
+                            theta2: ArrayLike, sigma: ArrayLike) -> tuple[Array, Array, Array, Array]:
+    """Slow flow (27)–(28) of the Taylor model: (A1', A1θ1', A2', A2θ2') in 1/τ units.
+
+    Parameters
+    ----------
+    params : NondimParams
+        Non-dimensional groups (``gamma, G, xi, E, beta, c1, c4, c7, b``).
+    A1, A2 : array_like
+        Drive and sense amplitudes in units of x0, 0 < A < 1.
+    theta1, theta2 : array_like
+        Phases in radians.
+    sigma : array_like
+        Detuning, Ω² = 1 + σ (σ > −1).
+    """
+    A, th, A2, th2 = (np.asarray(v, dtype=float) for v in (A1, theta1, A2, theta2))
+    sig = np.asarray(sigma, dtype=float)
+    Om = np.sqrt(1.0 + sig)
+    g, G, xi, E, be, c1, c4, c7 = (params.gamma, params.G, params.xi, params.E, params.beta,
+                                   params.c1, params.c4, params.c7)
+    b0, b1, b2, b3, b4, b5, b6 = params.b
+    ct, st = np.cos(th), np.sin(th)
+    fx11, fx12 = _fractional_x(params, A, th, Om)
+    dA1 = -(c1 * E * be**2 * (5 * b5 * A**5 + 8 * b3 * A**3 + 16 * b1 * A) * st * ct
+            + 16 * xi * Om * A
+            + E * be * (c1 * (5 * b6 * A**6 + 8 * b4 * A**4 + 16 * b2 * A**2 + 64 * b0) + 64 * c4) * st
+            ) / (32 * Om) + fx11
+    AdT1 = -(c1 * E * be**2 * (30 * b5 * A**5 + 32 * b3 * A**3 + 32 * b1 * A) * ct**2
+             - 24 * g * A**3 + 32 * sig * A
+             + E * be * (c1 * (70 * b6 * A**6 + 80 * b4 * A**4 + 96 * b2 * A**2 + 128 * b0) + 128 * c4) * ct
+             + c1 * E * A * (be**2 * (5 * b5 * A**4 + 8 * b3 * A**2 + 16 * b1)
+                             + 40 * b5 * A**4 + 48 * b3 * A**2 + 64 * b1)
+             ) / (64 * Om) + fx12
+    dA2 = -(G * A * np.cos(th - th2) + xi * A2) / 2
+    fy12 = -2 * c7 * E * A2 / (Om * (1 - A2**2) ** 1.5)
+    AdT2 = -(c1 * E * (5 * b5 * A2**5 + 6 * b3 * A2**3 + 8 * b1 * A2) + 4 * G * Om * A * np.sin(th - th2)
+             - 3 * g * A2**3 + 4 * sig * A2) / (8 * Om) + fy12
+    return dA1, AdT1, dA2, AdT2
+
+
+def cartesian_from_polar(A: ArrayLike, theta: ArrayLike) -> tuple[Array, Array]:
+    """(p, q) = (A cos θ, −A sin θ), so that A cos(Ωτ + θ) = p cos Ωτ + q sin Ωτ."""
+    A, theta = np.asarray(A, dtype=float), np.asarray(theta, dtype=float)
+    return A * np.cos(theta), -A * np.sin(theta)
+
+
+def amplitude_phase(p: ArrayLike, q: ArrayLike) -> tuple[Array, Array]:
+    """Inverse of :func:`cartesian_from_polar`: amplitude A ≥ 0 and phase θ in (−π, π] radians."""
+    p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
+    return np.hypot(p, q), np.arctan2(-q, p)
+
+
+def cartesian_rates_closed_form(params: Any, z: ArrayLike, sigma: ArrayLike) -> Array:
+    """z' = (p1', q1', p2', q2') from the closed form (27)–(28); z has shape (..., 4). A > 0 required."""
+    z = np.asarray(z, dtype=float)
+    A1, t1 = amplitude_phase(z[..., 0], z[..., 1])
+    A2, t2 = amplitude_phase(z[..., 2], z[..., 3])
+    dA1, AdT1, dA2, AdT2 = polar_rates_closed_form(params, A1, t1, A2, t2, sigma)
+    out = np.empty(np.broadcast_shapes(z.shape, np.shape(sigma) + (4,)))
+    out[..., 0] = dA1 * np.cos(t1) - AdT1 * np.sin(t1)
+    out[..., 1] = -dA1 * np.sin(t1) - AdT1 * np.cos(t1)
+    out[..., 2] = dA2 * np.cos(t2) - AdT2 * np.sin(t2)
+    out[..., 3] = -dA2 * np.sin(t2) - AdT2 * np.cos(t2)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------
+# Quadrature slow flow (Cartesian, with exact derivatives)
+# ---------------------------------------------------------------------------------------------------
+
+def _nodes_for(amplitude: float, n_min: int) -> int:
+    """Trapezoid nodes for an integrand with poles at X = ±1: error ~ exp(−n·acosh(1/A))."""
+    if amplitude <= 0.5:
+        return n_min
+    a = math.acosh(1.0 / min(amplitude, 1.0 - 1e-12))
+    n = max(n_min, int(math.ceil(40.0 / a)))
+    return min(1 << int(math.ceil(math.log2(n))), 1 << 16)
+
+
+@dataclass(frozen=True)
+class SlowFlow:
+    """Averaged drive/sense dynamics of eq. (17) by quadrature over one forcing period.
+
+    Parameters
+    ----------
+    params : NondimParams
+        Non-dimensional model (``dynamics.model.NondimParams``).
+    force_model : {"taylor", "exact"}
+        Sextic Taylor forces (24), whose averages are the paper's (27)–(28), or the exact forces (19).
+    n_nodes : int
+        Minimum number of trapezoid nodes per period (raised automatically as A → 1).
+
+    Notes
+    -----
+    ``residual(z, σ)`` returns S = Ω z' (same zero set as z', smooth in σ); the physical rates are
+    ``rates(z, σ) = S/Ω``. The drive pair (p1, q1) does not depend on the sense pair, so the 4×4
+    Jacobian is block lower triangular and the drive problem can be solved alone (``drive_*``).
+    Both 2×2 diagonal blocks have trace −ξΩ for every state: the averaged forces are conservative
+    in the state, so no Hopf bifurcation is possible in this first-order slow flow.
+    """
+
+    params: Any
+    force_model: str = "taylor"
+    n_nodes: int = 64
+
+    def __post_init__(self) -> None:
+        _check_force_model(self.force_model)
+        if int(self.n_nodes) < 16:
+            raise ValueError(f"n_nodes must be an int >= 16; got {self.n_nodes!r}.")
+
+    # -- core one-oscillator averages --------------------------------------------------------------
+    def _grid(self, amplitude: float) -> tuple[Array, Array]:
+        n = _nodes_for(amplitude, int(self.n_nodes))
+        psi = 2.0 * np.pi * np.arange(n) / n
+        return np.cos(psi), np.sin(psi)
+
+    def _oscillator(self, p: Array, q: Array, sigma: Array, beta: float, order: int,
+                    c: Array, s: Array) -> list[Array]:
+        """Pointwise parts of R on the node grid; shapes (..., n)."""
+        P, Q = p[..., None], q[..., None]
+        X = P * c + Q * s
+        F = comb_force_derivatives(self.params, X, c, beta, force_model=self.force_model, order=order)
+        sig = sigma[..., None]
+        g = self.params.gamma
+        out = [F[0] + sig * X - g * X**3]             # restoring part (no damping)
+        if order >= 1:
+            out.append(F[1] + sig - 3 * g * X**2)    # dR/dX
+        if order >= 2:
+            out.append(F[2] - 6 * g * X)             # d²R/dX²
+        if order >= 3:
+            out.append(F[3] - 6 * g)
+        return out
+
+    # -- public evaluations ------------------------------------------------------------------------
+    def drive_residual(self, pq: ArrayLike, sigma: ArrayLike) -> Array:
+        """S_drive(p1, q1, σ) = Ω (p1', q1'), shape (..., 2)."""
+        return self.drive_derivatives(pq, sigma, order=0)[0]
+
+    def drive_derivatives(self, pq: ArrayLike, sigma: ArrayLike, order: int = 1) -> list[Array]:
+        """Drive residual S and its derivatives with respect to y = (p1, q1, σ).
+
+        Returns ``[S (...,2), dS/dy (...,2,3), d²S/dy² (...,2,3,3), d³S/dy³ (...,2,3,3,3)]`` up to
+        `order` (≤ 3). All are exact quadratures of pointwise force derivatives.
+        """
+        pq = np.asarray(pq, dtype=float)
+        sigma = np.broadcast_to(np.asarray(sigma, dtype=float), pq.shape[:-1])
+        p, q = pq[..., 0], pq[..., 1]
+        c, s = self._grid(float(np.max(np.hypot(p, q), initial=0.0)))
+        parts = self._oscillator(p, q, sigma, self.params.beta, order, c, s)
+        return _average(parts, p, q, sigma, c, s, self.params.xi, order)
+
+    def residual(self, z: ArrayLike, sigma: ArrayLike) -> Array:
+        """S(z, σ) = Ω z' for z = (p1, q1, p2, q2), shape (..., 4)."""
+        return self.derivatives(z, sigma, order=0)[0]
+
+    def rates(self, z: ArrayLike, sigma: ArrayLike) -> Array:
+        """Physical slow-flow rates z' = S/Ω in 1/τ, shape (..., 4)."""
+        return self.residual(z, sigma) / np.sqrt(1.0 + np.asarray(sigma, dtype=float))[..., None]
+
+    def derivatives(self, z: ArrayLike, sigma: ArrayLike, order: int = 1) -> list[Array]:
+        """Full residual S (...,4) and, if order ≥ 1, its Jacobian dS/d(z, σ) (...,4,5)."""
+        z = np.asarray(z, dtype=float)
+        sigma = np.broadcast_to(np.asarray(sigma, dtype=float), z.shape[:-1])
+        d = self.drive_derivatives(z[..., :2], sigma, order=min(order, 1))
+        p2, q2 = z[..., 2], z[..., 3]
+        amp = float(np.max(np.hypot(p2, q2), initial=0.0))
+        c, s = self._grid(amp)
+        parts = self._oscillator(p2, q2, sigma, 0.0, min(order, 1), c, s)
+        sense = _average(parts, p2, q2, sigma, c, s, self.params.xi, min(order, 1))
+        # Coriolis coupling −G X' = −G Ω (−p1 sin + q1 cos): contributes −(1/1)⟨·sin⟩, ⟨·cos⟩ averages
+        G = self.params.G
+        Om = np.sqrt(1.0 + sigma)
+        p1, q1 = z[..., 0], z[..., 1]
+        S = np.concatenate([d[0], sense[0]], axis=-1)
+        S[..., 2] += -G * Om * p1 / 2.0          # −⟨(−GΩ(−p1 s + q1 c)) s⟩ = −GΩ p1/2
+        S[..., 3] += -G * Om * q1 / 2.0          # ⟨(−GΩ(−p1 s + q1 c)) c⟩ = −GΩ q1/2
+        out = [S]
+        if order >= 1:
+            J = np.zeros(z.shape[:-1] + (4, 5))
+            J[..., :2, :2] = d[1][..., :, :2]
+            J[..., :2, 4] = d[1][..., :, 2]
+            J[..., 2:, 2:4] = sense[1][..., :, :2]
+            J[..., 2:, 4] = sense[1][..., :, 2]
+            J[..., 2, 0] += -G * Om / 2.0
+            J[..., 3, 1] += -G * Om / 2.0
+            J[..., 2, 4] += -G * p1 / (4.0 * Om)
+            J[..., 3, 4] += -G * q1 / (4.0 * Om)
+            out.append(J)
+        return out
+
+
+def _average(parts: list[Array], p: Array, q: Array, sigma: Array, c: Array, s: Array, xi: float,
+             order: int) -> list[Array]:
+    """Averages S = (−⟨R s⟩, ⟨R c⟩) and derivatives in (p, q, σ) for R = R0(X) − ξ X'.
+
+    X = p c + q s is linear in (p, q); the damping part −ξX' = ξΩ(p s − q c) averages to
+    (−ξΩ p/2, −ξΩ q/2) with Ω = √(1 + σ), added analytically.
+    """
+    Om = np.sqrt(1.0 + sigma)
+    w = np.stack([-s, c])                        # (2, n) weights: S_i = ⟨R w_i⟩
+    e = np.stack([c, s])                         # dX/d(p, q)
+    mean = lambda a: a.mean(axis=-1)             # noqa: E731
+    X = p[..., None] * c + q[..., None] * s
+    S = np.stack([mean(parts[0] * w[0]), mean(parts[0] * w[1])], axis=-1)
+    S[..., 0] -= xi * Om * p / 2.0
+    S[..., 1] -= xi * Om * q / 2.0
+    out = [S]
+    if order >= 1:
+        shape = p.shape
+        J = np.zeros(shape + (2, 3))
+        for i in range(2):
+            for j in range(2):
+                J[..., i, j] = mean(parts[1] * w[i] * e[j])
+            J[..., i, 2] = mean(X * w[i])                    # dR0/dσ = X
+        J[..., 0, 0] -= xi * Om / 2.0
+        J[..., 1, 1] -= xi * Om / 2.0
+        J[..., 0, 2] -= xi * p / (4.0 * Om)
+        J[..., 1, 2] -= xi * q / (4.0 * Om)
+        out.append(J)
+    if order >= 2:
+        H = np.zeros(p.shape + (2, 3, 3))
+        for i in range(2):
+            for j in range(2):
+                for k in range(j, 2):
+                    H[..., i, j, k] = H[..., i, k, j] = mean(parts[2] * w[i] * e[j] * e[k])
+                H[..., i, j, 2] = H[..., i, 2, j] = mean(w[i] * e[j])   # d²R0/dσ dp_j = e_j
+        # damping: d/dσ(−ξΩ p/2) = −ξp/(4Ω); second derivatives
+        H[..., 0, 0, 2] -= xi / (4 * Om)
+        H[..., 0, 2, 0] -= xi / (4 * Om)
+        H[..., 1, 1, 2] -= xi / (4 * Om)
+        H[..., 1, 2, 1] -= xi / (4 * Om)
+        H[..., 0, 2, 2] += xi * p / (8 * Om**3)
+        H[..., 1, 2, 2] += xi * q / (8 * Om**3)
+        out.append(H)
+    if order >= 3:
+        T = np.zeros(p.shape + (2, 3, 3, 3))
+        for i in range(2):
+            for j in range(2):
+                for k in range(2):
+                    for m in range(2):
+                        T[..., i, j, k, m] = mean(parts[3] * w[i] * e[j] * e[k] * e[m])
+        T[..., 0, 2, 2, 2] -= 3 * xi * p / (16 * Om**5)
+        T[..., 1, 2, 2, 2] -= 3 * xi * q / (16 * Om**5)
+        for i, pi in ((0, 0), (1, 1)):
+            for perm in ((pi, 2, 2), (2, pi, 2), (2, 2, pi)):
+                T[..., i, perm[0], perm[1], perm[2]] += xi / (8 * Om**3)
+        out.append(T)
+    return out
