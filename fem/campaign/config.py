@@ -1,0 +1,306 @@
+"""Campaign config files: parse TOML or JSON, validate every key before any work, expand the grid.
+
+A config names the (θ, T) grid, the imposed displacements, the FE model options and the calibration
+file. The format (TOML shown; JSON with the same structure is accepted too)::
+
+    schema = "gyrobeam/campaign"
+    schema_version = 1
+    campaign_id = "zhang2022-paper-grid"
+    description = "optional free text"
+
+    [grid]
+    theta_deg = { start = -2.0, stop = 2.0, step = 0.08 }   # inclusive range ...
+    temperature_K = [240.0, 300.0, 360.0]                   # ... or an explicit list
+    displacement_m = { start = 0.0, stop = 30e-6, step = 2e-6 }
+
+    [model]
+    mesh = "default"                  # coarse | default | fine
+    thermal_strain = false
+    poisson_ratio = 0.22              # optional: omitted means the FEM's documented default
+    calibration = "../calibration/flexure_calibration.json"   # relative to this file
+
+    [solve]
+    temperature_mode = "e_scaling"    # or "explicit" (one FE solve per (θ, T))
+
+Ranges are generated from an integer count, ``start + i*step`` rounded to a few digits below the step,
+so ``-2 + 25*0.08`` is exactly ``0.0`` and a range never drifts or loses its end point.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from fem.campaign.errors import ConfigError
+
+__all__ = [
+    "CONFIG_SCHEMA",
+    "CONFIG_SCHEMA_VERSIONS",
+    "MESH_LEVELS",
+    "TEMPERATURE_MODES",
+    "REFERENCE_TEMPERATURE_K",
+    "CampaignConfig",
+    "load_config",
+    "config_from_dict",
+    "canonical_json",
+    "sha256_hex",
+]
+
+CONFIG_SCHEMA = "gyrobeam/campaign"
+CONFIG_SCHEMA_VERSIONS = (1,)
+MESH_LEVELS = ("coarse", "default", "fine")
+TEMPERATURE_MODES = ("e_scaling", "explicit")
+#: Temperature of the one FE solve per θ in E-scaling mode (E(300 K) = E0).
+REFERENCE_TEMPERATURE_K = 300.0
+
+_TOP_KEYS = {"schema", "schema_version", "campaign_id", "description", "grid", "model", "solve"}
+_REQUIRED_TOP = ("schema", "schema_version", "campaign_id", "grid", "model", "solve")
+_GRID_KEYS = ("theta_deg", "temperature_K", "displacement_m")
+_MODEL_KEYS = {"mesh", "thermal_strain", "poisson_ratio", "calibration"}
+_REQUIRED_MODEL = ("mesh", "thermal_strain", "calibration")
+_SOLVE_KEYS = {"temperature_mode"}
+_RANGE_KEYS = {"start", "stop", "step"}
+_CAMPAIGN_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")
+
+
+def canonical_json(obj: Any) -> str:
+    """Deterministic JSON text (sorted keys, no spaces, shortest float repr, NaN refused)."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
+
+
+def sha256_hex(data: bytes | str) -> str:
+    """Hex sha256 of bytes (str is UTF-8 encoded)."""
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    return hashlib.sha256(data).hexdigest()
+
+
+@dataclass(frozen=True)
+class CampaignConfig:
+    """A validated campaign: the expanded grid plus model options.
+
+    Attributes
+    ----------
+    campaign_id : str
+        Short identifier (letters, digits, ``._-``), recorded in every output.
+    theta_deg, temperature_K, displacement_m : tuple of float
+        Expanded, strictly increasing grid axes in degrees, kelvin and metres.
+    mesh : str
+        FE mesh level, one of `MESH_LEVELS`.
+    thermal_strain : bool
+        Whether the FE model applies silicon thermal strain.
+    poisson_ratio : float or None
+        Poisson ratio; None means the FEM's documented default (resolved when the run is planned).
+    calibration_path : pathlib.Path
+        Absolute path of the calibration file; `calibration_sha256` is the sha256 of its bytes.
+    temperature_mode : str
+        ``"e_scaling"``: one solve per θ at `REFERENCE_TEMPERATURE_K`, every T row by the exact
+        E(T)/E0 scaling (needs ``thermal_strain = false``); ``"explicit"``: one solve per (θ, T).
+    document : dict
+        The normalised config document (what `config_sha256` hashes; no machine-specific paths).
+    """
+
+    campaign_id: str
+    description: str
+    theta_deg: tuple[float, ...]
+    temperature_K: tuple[float, ...]
+    displacement_m: tuple[float, ...]
+    mesh: str
+    thermal_strain: bool
+    poisson_ratio: float | None
+    calibration_path: Path
+    calibration_sha256: str
+    temperature_mode: str
+    document: dict
+
+    @property
+    def config_sha256(self) -> str:
+        """sha256 of the canonical JSON of the normalised config (same for equivalent TOML and JSON)."""
+        return sha256_hex(canonical_json(self.document))
+
+    @property
+    def n_cases(self) -> int:
+        """Number of (θ, T) force–displacement curves the campaign produces."""
+        return len(self.theta_deg) * len(self.temperature_K)
+
+
+def load_config(path: str | Path) -> CampaignConfig:
+    """Read and validate a campaign config (``.toml`` or ``.json``).
+
+    Raises
+    ------
+    ConfigError
+        On unreadable or malformed files, unknown or missing keys, wrong types, zero steps, empty or
+        reversed ranges, a missing calibration file, or inconsistent options; the message names the key.
+    """
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as err:
+        raise ConfigError(f"Cannot read campaign config {path}: {err.strerror or err}.") from None
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".toml":
+            doc = tomllib.loads(raw.decode("utf-8"))
+        elif suffix == ".json":
+            doc = json.loads(raw.decode("utf-8"))
+        else:
+            raise ConfigError(f"Campaign config {path} must end in .toml or .json; got {suffix or 'no suffix'!r}.")
+    except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise ConfigError(f"Campaign config {path} is not valid {suffix[1:].upper()}: {err}.") from None
+    return config_from_dict(doc, base_dir=path.resolve().parent, source=str(path))
+
+
+def config_from_dict(doc: Any, *, base_dir: str | Path, source: str = "<config>") -> CampaignConfig:
+    """Validate a parsed config document; relative calibration paths are resolved against `base_dir`."""
+    where = source
+    if not isinstance(doc, dict):
+        raise ConfigError(f"{where}: the config must be a table/object at top level; got {type(doc).__name__}.")
+    _check_keys(doc, _TOP_KEYS, _REQUIRED_TOP, where, "top level")
+
+    if doc["schema"] != CONFIG_SCHEMA:
+        raise ConfigError(f"{where}: 'schema' must be {CONFIG_SCHEMA!r}; got {doc['schema']!r}.")
+    version = doc["schema_version"]
+    if isinstance(version, bool) or version not in CONFIG_SCHEMA_VERSIONS:
+        raise ConfigError(f"{where}: 'schema_version' {version!r} is not supported; this reader knows "
+                          f"{list(CONFIG_SCHEMA_VERSIONS)}.")
+    campaign_id = doc["campaign_id"]
+    if not isinstance(campaign_id, str) or not _CAMPAIGN_ID.match(campaign_id):
+        raise ConfigError(f"{where}: 'campaign_id' must be 1-100 characters of letters, digits, '.', '_' or '-' "
+                          f"starting with a letter or digit; got {campaign_id!r}.")
+    description = doc.get("description", "")
+    if not isinstance(description, str):
+        raise ConfigError(f"{where}: 'description' must be a string; got {type(description).__name__}.")
+
+    grid = _table(doc, "grid", where)
+    _check_keys(grid, set(_GRID_KEYS), _GRID_KEYS, where, "'grid'")
+    theta = _axis(grid["theta_deg"], "grid.theta_deg", where)
+    temps = _axis(grid["temperature_K"], "grid.temperature_K", where)
+    disp = _axis(grid["displacement_m"], "grid.displacement_m", where)
+    if temps[0] <= 0.0:
+        raise ConfigError(f"{where}: 'grid.temperature_K' values must be > 0 K; got {temps[0]!r}.")
+    if disp[0] < 0.0 or disp[-1] <= 0.0:
+        raise ConfigError(f"{where}: 'grid.displacement_m' values must be >= 0 m with at least one > 0; "
+                          f"got {disp[0]!r} ... {disp[-1]!r}.")
+
+    model = _table(doc, "model", where)
+    _check_keys(model, _MODEL_KEYS, _REQUIRED_MODEL, where, "'model'")
+    mesh = model["mesh"]
+    if mesh not in MESH_LEVELS:
+        raise ConfigError(f"{where}: 'model.mesh' must be one of {list(MESH_LEVELS)}; got {mesh!r}.")
+    thermal_strain = model["thermal_strain"]
+    if not isinstance(thermal_strain, bool):
+        raise ConfigError(f"{where}: 'model.thermal_strain' must be true or false; got {thermal_strain!r}.")
+    poisson = model.get("poisson_ratio")
+    if poisson is not None:
+        poisson = _number(poisson, "model.poisson_ratio", where)
+        if not -1.0 < poisson < 0.5:
+            raise ConfigError(f"{where}: 'model.poisson_ratio' must be in the open interval (-1, 0.5); "
+                              f"got {poisson!r}.")
+    calibration = model["calibration"]
+    if not isinstance(calibration, str) or not calibration:
+        raise ConfigError(f"{where}: 'model.calibration' must be a non-empty path string; got {calibration!r}.")
+    calibration_path = (Path(base_dir) / calibration).resolve()
+    try:
+        calibration_sha = sha256_hex(calibration_path.read_bytes())
+    except OSError as err:
+        raise ConfigError(f"{where}: 'model.calibration' file {calibration_path} cannot be read "
+                          f"({err.strerror or err}); give a path relative to the config file.") from None
+
+    solve = _table(doc, "solve", where)
+    _check_keys(solve, _SOLVE_KEYS, ("temperature_mode",), where, "'solve'")
+    mode = solve["temperature_mode"]
+    if mode not in TEMPERATURE_MODES:
+        raise ConfigError(f"{where}: 'solve.temperature_mode' must be one of {list(TEMPERATURE_MODES)}; got {mode!r}.")
+    if mode == "e_scaling" and thermal_strain:
+        raise ConfigError(f"{where}: 'solve.temperature_mode' = 'e_scaling' needs 'model.thermal_strain' = false "
+                          "(the E(T)/E0 scaling is exact only without thermal strain); use 'explicit'.")
+
+    document = {
+        "schema": CONFIG_SCHEMA,
+        "schema_version": version,
+        "campaign_id": campaign_id,
+        "description": description,
+        "grid": {"theta_deg": list(theta), "temperature_K": list(temps), "displacement_m": list(disp)},
+        "model": {"mesh": mesh, "thermal_strain": thermal_strain, "poisson_ratio": poisson,
+                  "calibration": calibration, "calibration_sha256": calibration_sha},
+        "solve": {"temperature_mode": mode, "reference_temperature_K": REFERENCE_TEMPERATURE_K},
+    }
+    return CampaignConfig(
+        campaign_id=campaign_id, description=description, theta_deg=theta, temperature_K=temps,
+        displacement_m=disp, mesh=mesh, thermal_strain=thermal_strain, poisson_ratio=poisson,
+        calibration_path=calibration_path, calibration_sha256=calibration_sha, temperature_mode=mode,
+        document=document,
+    )
+
+
+def _check_keys(table: dict, known: set[str], required: tuple[str, ...], where: str, what: str) -> None:
+    unknown = sorted(set(table) - set(known))
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) in {what}: {unknown}. Known: {sorted(known)}.")
+    missing = [k for k in required if k not in table]
+    if missing:
+        raise ConfigError(f"{where}: missing required key(s) in {what}: {missing}.")
+
+
+def _table(doc: dict, key: str, where: str) -> dict:
+    value = doc[key]
+    if not isinstance(value, dict):
+        raise ConfigError(f"{where}: '{key}' must be a table/object; got {type(value).__name__}.")
+    return value
+
+
+def _number(value: Any, key: str, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f"{where}: '{key}' must be a number; got {value!r} ({type(value).__name__}).")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(f"{where}: '{key}' must be finite; got {value!r}.")
+    return value
+
+
+def _axis(spec: Any, key: str, where: str) -> tuple[float, ...]:
+    """Expand ``[v, ...]`` or ``{start, stop, step}`` (inclusive) into a strictly increasing tuple."""
+    if isinstance(spec, list):
+        if not spec:
+            raise ConfigError(f"{where}: '{key}' is an empty list; give at least one value.")
+        values = tuple(_number(v, f"{key}[{i}]", where) + 0.0 for i, v in enumerate(spec))
+        bad = [i for i in range(1, len(values)) if values[i] <= values[i - 1]]
+        if bad:
+            i = bad[0]
+            raise ConfigError(f"{where}: '{key}' must be strictly increasing; item {i} ({values[i]!r}) "
+                              f"follows {values[i - 1]!r}.")
+        return values
+    if not isinstance(spec, dict):
+        raise ConfigError(f"{where}: '{key}' must be a list of numbers or a table {{start, stop, step}}; "
+                          f"got {spec!r}.")
+    _check_keys(spec, _RANGE_KEYS, ("start", "stop", "step"), where, f"'{key}'")
+    start = _number(spec["start"], f"{key}.start", where)
+    stop = _number(spec["stop"], f"{key}.stop", where)
+    step = _number(spec["step"], f"{key}.step", where)
+    if step == 0.0:
+        raise ConfigError(f"{where}: '{key}.step' must be > 0; got 0.")
+    if step < 0.0:
+        raise ConfigError(f"{where}: '{key}' is a reversed range (step {step!r} < 0); write it with "
+                          "start <= stop and a positive step.")
+    if stop < start:
+        raise ConfigError(f"{where}: '{key}' is an empty range: stop {stop!r} < start {start!r}.")
+    steps = (stop - start) / step
+    n_steps = round(steps)
+    if abs(steps - n_steps) > 1e-9 * max(1.0, steps):
+        raise ConfigError(f"{where}: '{key}': stop {stop!r} is not start {start!r} plus a whole number of "
+                          f"steps {step!r} ({steps:.6g} steps); adjust stop or step.")
+    if n_steps + 1 > 1_000_000:
+        raise ConfigError(f"{where}: '{key}' expands to {n_steps + 1} values; at most 1,000,000 are allowed.")
+    # Round a few digits below the step so sums like -2 + 25*0.08 land exactly on the decimal value.
+    digits = max(0, -math.floor(math.log10(step))) + 6
+    scale = max(abs(start), abs(stop))
+    if scale > 0:
+        digits = max(digits, -math.floor(math.log10(scale)) + 9)
+    return tuple(round(start + i * step, digits) + 0.0 for i in range(n_steps + 1))

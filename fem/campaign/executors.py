@@ -1,0 +1,147 @@
+"""Where solves run: in-process, in a local process pool, or on a Dask distributed cluster.
+
+All three share one interface, so the runner never cares which it has::
+
+    with make_executor(workers=2) as ex:
+        for index, value in ex.run_unordered(fn, items):   # as they complete
+            ...
+
+`fn` must be picklable (a module-level function or a ``functools.partial`` of one) and should catch
+its own errors and return them as data; an exception that escapes `run_unordered` means the
+infrastructure broke (a worker died, the scheduler went away) and is raised as `CampaignError`.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import logging
+from abc import ABC, abstractmethod
+from typing import Any, Callable, Iterator, Sequence
+
+from fem.campaign.errors import CampaignError
+
+__all__ = ["Executor", "SerialExecutor", "ProcessPoolExecutor", "DaskExecutor", "make_executor"]
+
+log = logging.getLogger(__name__)
+
+
+class Executor(ABC):
+    """Runs ``fn(item)`` for every item and yields ``(index, result)`` in completion order."""
+
+    name: str = "executor"
+    workers: int = 1
+
+    @abstractmethod
+    def run_unordered(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[tuple[int, Any]]:
+        """Yield ``(index into items, fn(item))`` as each call finishes."""
+
+    def close(self) -> None:
+        """Release workers or connections (idempotent)."""
+
+    def describe(self) -> dict:
+        """JSON-able description recorded in the run log."""
+        return {"executor": self.name, "workers": self.workers}
+
+    def __enter__(self) -> "Executor":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+class SerialExecutor(Executor):
+    """Runs every call in the calling process, in order (debugging, tiny campaigns)."""
+
+    name = "serial"
+
+    def run_unordered(self, fn, items):
+        for index, item in enumerate(items):
+            yield index, fn(item)
+
+
+class ProcessPoolExecutor(Executor):
+    """A `concurrent.futures.ProcessPoolExecutor` with `workers` processes on this machine."""
+
+    name = "process-pool"
+
+    def __init__(self, workers: int):
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f"The 'workers' parameter of ProcessPoolExecutor must be an int >= 1. Got {workers!r} instead.")
+        self.workers = workers
+        self._pool: cf.ProcessPoolExecutor | None = None
+
+    def run_unordered(self, fn, items):
+        if self._pool is None:
+            self._pool = cf.ProcessPoolExecutor(max_workers=self.workers)
+        futures = {self._pool.submit(fn, item): index for index, item in enumerate(items)}
+        try:
+            for future in cf.as_completed(futures):
+                try:
+                    value = future.result()
+                except cf.process.BrokenProcessPool as err:
+                    raise CampaignError(f"A worker process died ({err}); finished cases are saved, "
+                                        "rerun the same command to resume.") from None
+                yield futures[future], value
+        finally:
+            for future in futures:
+                future.cancel()
+
+    def close(self):
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+class DaskExecutor(Executor):
+    """Solves on a Dask distributed cluster through ``distributed.Client(address)``.
+
+    The workers must be able to import this package (``pip install gyrobeam[cluster]``) and read the
+    calibration file at the same path (a shared filesystem), which is checked by sha256 on the worker.
+    """
+
+    name = "dask"
+
+    def __init__(self, address: str, *, timeout_s: float = 30.0):
+        try:
+            from distributed import Client
+        except ImportError:
+            raise CampaignError("--scheduler needs Dask distributed: pip install 'gyrobeam[cluster]'.") from None
+        self.address = address
+        try:
+            self._client = Client(address, timeout=timeout_s, set_as_default=False)
+        except (OSError, TimeoutError) as err:
+            raise CampaignError(f"Cannot connect to the Dask scheduler at {address!r}: {err}.") from None
+        self.workers = max(1, sum(self._client.nthreads().values()))
+
+    def run_unordered(self, fn, items):
+        from distributed import as_completed
+
+        futures = self._client.map(fn, list(items), pure=False)
+        index_of = {f.key: i for i, f in enumerate(futures)}
+        try:
+            for future in as_completed(futures, loop=self._client.loop):
+                try:
+                    value = future.result()
+                except Exception as err:  # noqa: BLE001 - fn catches its own errors; this is infrastructure
+                    raise CampaignError(f"The Dask cluster at {self.address!r} failed a task ({type(err).__name__}: "
+                                        f"{err}); finished cases are saved, rerun to resume.") from None
+                yield index_of[future.key], value
+        finally:
+            self._client.cancel(futures)
+
+    def describe(self):
+        return {"executor": self.name, "workers": self.workers, "scheduler": self.address}
+
+    def close(self):
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+
+
+def make_executor(*, workers: int = 1, scheduler: str | None = None) -> Executor:
+    """Pick the executor for ``--workers N`` / ``--scheduler ADDRESS`` (the scheduler wins)."""
+    if scheduler is not None:
+        return DaskExecutor(scheduler)
+    if workers == 1:
+        return SerialExecutor()
+    return ProcessPoolExecutor(workers)

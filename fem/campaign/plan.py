@@ -1,0 +1,138 @@
+"""Cases, their keys, and the solves that produce them.
+
+A *case* is one (θ, T) force–displacement curve with every option that determines it; its key is the
+sha256 of the canonical JSON of exactly those inputs (θ, T, displacements, mesh, model options,
+temperature mode, calibration sha256 and code version). A *solve* is one FE run; in explicit mode it
+produces one case, in E-scaling mode the solve at 300 K produces every T of its θ.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import inspect
+from dataclasses import dataclass
+from typing import Any, Callable
+
+from fem.campaign.config import REFERENCE_TEMPERATURE_K, CampaignConfig, canonical_json, sha256_hex
+from fem.campaign.errors import CampaignError
+
+__all__ = ["CASE_KEY_SCHEMA", "CaseSpec", "SolveSpec", "Plan", "code_version", "resolve_poisson_ratio",
+           "make_plan"]
+
+CASE_KEY_SCHEMA = "gyrobeam/campaign-case-key"
+
+
+def code_version() -> str:
+    """Version string of the installed distribution that computes the cases (part of every key)."""
+    try:
+        return "gyrobeam " + importlib.metadata.version("gyrobeam")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover - running from an uninstalled tree
+        return "gyrobeam (not installed)"
+
+
+@dataclass(frozen=True)
+class CaseSpec:
+    """One (θ, T) curve to produce: its key and, in E-scaling mode, the factor E(T)/E(T_solve)."""
+
+    key: str
+    theta_deg: float
+    temperature_K: float
+    e_ratio: float
+    identity: dict
+
+    def to_dict(self) -> dict:
+        return {"key": self.key, "theta_deg": self.theta_deg, "temperature_K": self.temperature_K,
+                "e_ratio": self.e_ratio}
+
+
+@dataclass(frozen=True)
+class SolveSpec:
+    """One FE solve at (θ, `solve_temperature_K`) and the cases it yields."""
+
+    theta_deg: float
+    solve_temperature_K: float
+    cases: tuple[CaseSpec, ...]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Every case of a campaign, grouped into the solves that produce them, in grid order."""
+
+    config: CampaignConfig
+    options: dict
+    solves: tuple[SolveSpec, ...]
+
+    @property
+    def cases(self) -> tuple[CaseSpec, ...]:
+        return tuple(c for s in self.solves for c in s.cases)
+
+    def to_dict(self) -> dict:
+        """The JSON plan stored in the campaign directory (read by ``status`` and ``export``)."""
+        return {
+            "schema": "gyrobeam/campaign-plan",
+            "schema_version": 1,
+            "campaign_id": self.config.campaign_id,
+            "config_sha256": self.config.config_sha256,
+            "calibration_sha256": self.config.calibration_sha256,
+            "options": self.options,
+            "cases": [c.to_dict() for c in self.cases],
+        }
+
+
+def resolve_poisson_ratio(config: CampaignConfig, solve_fn: Callable[..., Any]) -> float:
+    """The Poisson ratio the cases use: the config's, else the solver's documented default."""
+    if config.poisson_ratio is not None:
+        return config.poisson_ratio
+    try:
+        default = inspect.signature(solve_fn).parameters["poisson_ratio"].default
+    except (KeyError, TypeError, ValueError):
+        default = inspect.Parameter.empty
+    if isinstance(default, bool) or not isinstance(default, (int, float)):
+        raise CampaignError("The config leaves 'model.poisson_ratio' unset but the solver has no numeric "
+                            "default for 'poisson_ratio'; set it in the config.")
+    return float(default)
+
+
+def make_plan(config: CampaignConfig, *, poisson_ratio: float,
+              youngs_modulus_Pa: Callable[[float], float]) -> Plan:
+    """Expand a config into keyed cases and the solves that produce them.
+
+    Parameters
+    ----------
+    config : CampaignConfig
+        Validated campaign.
+    poisson_ratio : float
+        Resolved Poisson ratio (see `resolve_poisson_ratio`); it is part of every key.
+    youngs_modulus_Pa : callable
+        E(T) in Pa for T in K; used only in E-scaling mode for the factor E(T)/E(300 K).
+    """
+    options = {
+        "displacement_m": list(config.displacement_m),
+        "mesh": config.mesh,
+        "thermal_strain": config.thermal_strain,
+        "poisson_ratio": poisson_ratio,
+        "temperature_mode": config.temperature_mode,
+        "calibration_sha256": config.calibration_sha256,
+        "code_version": code_version(),
+    }
+    if config.temperature_mode == "e_scaling":
+        options["reference_temperature_K"] = REFERENCE_TEMPERATURE_K
+        e_ref = float(youngs_modulus_Pa(REFERENCE_TEMPERATURE_K))
+        ratios = {T: float(youngs_modulus_Pa(T)) / e_ref for T in config.temperature_K}
+
+    solves = []
+    for theta in config.theta_deg:
+        cases = []
+        for T in config.temperature_K:
+            identity = {"schema": CASE_KEY_SCHEMA, "schema_version": 1, "theta_deg": theta,
+                        "temperature_K": T, **options}
+            key = sha256_hex(canonical_json(identity))
+            ratio = ratios[T] if config.temperature_mode == "e_scaling" else 1.0
+            cases.append(CaseSpec(key=key, theta_deg=theta, temperature_K=T, e_ratio=ratio, identity=identity))
+        if config.temperature_mode == "e_scaling":
+            solves.append(SolveSpec(theta, REFERENCE_TEMPERATURE_K, tuple(cases)))
+        else:
+            solves.extend(SolveSpec(theta, c.temperature_K, (c,)) for c in cases)
+    keys = [c.key for s in solves for c in s.cases]
+    assert len(set(keys)) == len(keys), "case keys must be unique"
+    return Plan(config=config, options=options, solves=tuple(solves))

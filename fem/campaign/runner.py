@@ -1,0 +1,239 @@
+"""Run (or resume) a campaign: plan keyed cases, skip finished ones, solve the rest, store each durably.
+
+Rerunning the same command on the same ``--out`` resumes: finished keys are never recomputed and,
+since every case is one file named by its key, never duplicated. Failed cases are kept under
+``failed/`` with their error and retried only with ``retry_failed=True``.
+"""
+
+from __future__ import annotations
+
+import functools
+import logging
+import os
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any, Callable
+
+from fem.campaign.config import CampaignConfig, load_config
+from fem.campaign.errors import CampaignError, StoreConflictError
+from fem.campaign.executors import Executor, SerialExecutor
+from fem.campaign.export import export_campaign
+from fem.campaign.plan import Plan, SolveSpec, make_plan, resolve_poisson_ratio
+from fem.campaign.provenance import git_commit, package_versions, utc_now
+from fem.campaign.store import CaseStore, read_json, write_json_atomic
+from fem.campaign.worker import solve_job
+
+__all__ = ["RunSummary", "run_campaign", "default_backend"]
+
+log = logging.getLogger(__name__)
+
+ProgressCallback = Callable[[int, int, int], None]  # (done, failed, total)
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """What one invocation of `run_campaign` did (counts are cases, i.e. (θ, T) curves)."""
+
+    out_dir: str
+    total: int
+    done: int
+    failed: int
+    pending: int
+    skipped_done: int
+    written: int
+    newly_failed: int
+    solves: int
+    wall_s: float
+    exported: bool
+
+    @property
+    def complete(self) -> bool:
+        return self.done == self.total
+
+    def to_dict(self) -> dict:
+        return {**asdict(self), "complete": self.complete}
+
+
+def default_backend() -> Any:
+    """The real FEM: an object with ``solve_flexure_system``, ``youngs_modulus_Pa``, ``load_calibration``."""
+    import fem
+
+    names = ("solve_flexure_system", "youngs_modulus_Pa", "load_calibration")
+    missing = [n for n in names if not hasattr(fem, n)]
+    if missing:
+        raise CampaignError(f"The FEM in this tree does not provide {', '.join('fem.' + n for n in missing)} yet; "
+                            "the campaign runner needs them.")
+    return SimpleNamespace(**{n: getattr(fem, n) for n in names})
+
+
+def run_campaign(config: CampaignConfig | str | Path, out_dir: str | Path, *, executor: Executor | None = None,
+                 retry_failed: bool = False, export: bool = True, progress: ProgressCallback | None = None,
+                 backend: Any = None) -> RunSummary:
+    """Run or resume a campaign into `out_dir`.
+
+    Parameters
+    ----------
+    config : CampaignConfig or path
+        The campaign (a ``.toml``/``.json`` path is loaded and validated first).
+    out_dir : path
+        Campaign directory; created if absent. A directory that already holds a *different* campaign
+        (other config or other case keys, e.g. after a code version change) is refused.
+    executor : Executor, optional
+        Where solves run (default `SerialExecutor`). The caller owns and closes it.
+    retry_failed : bool, default False
+        Also re-solve cases recorded under ``failed/``.
+    export : bool, default True
+        Write ``forces.csv``, ``stiffness.csv`` and ``manifest.json`` when every case is done.
+    progress : callable, optional
+        Called as ``progress(done, failed, total)`` after every stored solve.
+    backend : object, optional
+        Provides ``solve_flexure_system``, ``youngs_modulus_Pa`` and ``load_calibration`` with the
+        signatures of the `fem` functions of those names (default: the real FEM). Tests inject a
+        deterministic one; its functions must be picklable by name for process or Dask executors.
+
+    Returns
+    -------
+    RunSummary
+
+    Raises
+    ------
+    ConfigError
+        If the config is invalid (before anything is written).
+    StoreConflictError
+        If `out_dir` holds another campaign or another run is writing it.
+    CampaignError
+        If the FEM backend is unavailable or the executor's infrastructure fails (finished cases stay saved).
+    """
+    started = time.monotonic()
+    started_utc = utc_now()
+    if not isinstance(config, CampaignConfig):
+        config = load_config(config)
+    backend = default_backend() if backend is None else backend
+    executor = SerialExecutor() if executor is None else executor
+    plan = make_plan(config, poisson_ratio=resolve_poisson_ratio(config, backend.solve_flexure_system),
+                     youngs_modulus_Pa=backend.youngs_modulus_Pa)
+
+    store = CaseStore(out_dir)
+    store.create()
+    store.lock()
+    try:
+        _write_or_check_plan(store, plan)
+        done, failed = store.done_keys(), store.failed_keys()
+        todo: list[tuple[SolveSpec, tuple]] = []
+        for solve in plan.solves:
+            wanted = tuple(c for c in solve.cases
+                           if c.key not in done and (retry_failed or c.key not in failed))
+            if wanted:
+                todo.append((solve, wanted))
+        n_total = len(plan.cases)
+        skipped = sum(1 for c in plan.cases if c.key in done)
+        log.info("campaign %s: %d cases, %d already done, %d solves to run on %s", config.campaign_id,
+                 n_total, skipped, len(todo), executor.describe())
+
+        git = git_commit()
+        jobs = [_job(plan, solve) for solve, _ in todo]
+        fn = functools.partial(solve_job, solve_fn=backend.solve_flexure_system,
+                               load_calibration_fn=backend.load_calibration)
+        written = newly_failed = 0
+        n_failed = len({c.key for c in plan.cases} & failed - done)
+        if progress is not None:
+            progress(skipped, n_failed, n_total)
+        for index, outcome in executor.run_unordered(fn, jobs):
+            solve, wanted = todo[index]
+            for case in wanted:
+                was_failed = case.key in failed
+                if outcome["ok"]:
+                    store.write_case(case.key, case.identity, _scaled(outcome["result"], case),
+                                     _provenance(outcome, solve, case, git))
+                    written += 1
+                    done.add(case.key)
+                    if was_failed:
+                        failed.discard(case.key)
+                        n_failed -= 1
+                else:
+                    store.write_failure(case.key, case.identity, _failure(outcome, solve, case))
+                    newly_failed += 1
+                    if not was_failed:
+                        failed.add(case.key)
+                        n_failed += 1
+            if progress is not None:
+                progress(len(done & {c.key for c in plan.cases}), n_failed, n_total)
+
+        n_done = sum(1 for c in plan.cases if c.key in done)
+        n_failed = sum(1 for c in plan.cases if c.key in failed and c.key not in done)
+        summary = RunSummary(out_dir=str(store.root), total=n_total, done=n_done, failed=n_failed,
+                             pending=n_total - n_done - n_failed, skipped_done=skipped, written=written,
+                             newly_failed=newly_failed, solves=len(jobs), wall_s=time.monotonic() - started,
+                             exported=False)
+        exported = False
+        if export and summary.complete:
+            export_campaign(store.root)
+            exported = True
+        summary = RunSummary(**{**asdict(summary), "exported": exported, "wall_s": time.monotonic() - started})
+        write_json_atomic(store.runs_dir / f"{started_utc.replace(':', '')}-{os.getpid()}.json", {
+            "schema": "gyrobeam/campaign-run", "schema_version": 1, "started_utc": started_utc,
+            "finished_utc": utc_now(), "git": git, "versions": package_versions(), **executor.describe(),
+            "retry_failed": retry_failed, **summary.to_dict(),
+        })
+        log.info("campaign %s: %d/%d done, %d failed, %d written this run in %.1f s", config.campaign_id,
+                 summary.done, n_total, summary.failed, written, summary.wall_s)
+        return summary
+    finally:
+        store.unlock()
+
+
+def _write_or_check_plan(store: CaseStore, plan: Plan) -> None:
+    """First run: store the plan and config. Later runs: refuse a directory planned differently."""
+    path = store.root / "plan.json"
+    new = plan.to_dict()
+    if path.exists():
+        old = read_json(path, schema="gyrobeam/campaign-plan")
+        if old.get("config_sha256") != new["config_sha256"]:
+            raise StoreConflictError(f"{store.root} holds campaign {old.get('campaign_id')!r} with config sha256 "
+                                     f"{str(old.get('config_sha256'))[:12]}..., not this config "
+                                     f"({new['config_sha256'][:12]}...); use a new --out (campaign dirs are write-once).")
+        if [c["key"] for c in old.get("cases", [])] != [c["key"] for c in new["cases"]]:
+            raise StoreConflictError(f"{store.root} was planned with other case keys (code version "
+                                     f"{old.get('options', {}).get('code_version')!r}, now "
+                                     f"{new['options']['code_version']!r}, or another Poisson default); "
+                                     "use a new --out.")
+        return
+    write_json_atomic(store.root / "campaign.json", plan.config.document)
+    write_json_atomic(path, new)
+
+
+def _job(plan: Plan, solve: SolveSpec) -> dict:
+    opts = plan.options
+    return {"theta_deg": solve.theta_deg, "temperature_K": solve.solve_temperature_K,
+            "options": {k: opts[k] for k in ("mesh", "thermal_strain", "poisson_ratio", "displacement_m")},
+            "calibration_path": str(plan.config.calibration_path),
+            "calibration_sha256": plan.config.calibration_sha256}
+
+
+def _scaled(result: dict, case) -> dict:
+    """The case's result: the solve itself, or in E-scaling mode the 300 K solve times E(T)/E(300 K).
+
+    Force, K, Γ and the fit residual are all linear in E when thermal strain is off, so scaling the
+    fitted values equals refitting the scaled forces.
+    """
+    r = case.e_ratio
+    if r == 1.0:
+        return {**result, "temperature_K": case.temperature_K}
+    return {**result, "temperature_K": case.temperature_K, "force_N": [r * f for f in result["force_N"]],
+            "K_N_per_m": r * result["K_N_per_m"], "Gamma_N_per_m3": r * result["Gamma_N_per_m3"],
+            "fit_rms_residual_N": r * result["fit_rms_residual_N"]}
+
+
+def _provenance(outcome: dict, solve: SolveSpec, case, git: dict) -> dict:
+    return {"temperature_mode": case.identity["temperature_mode"], "solved_temperature_K": solve.solve_temperature_K,
+            "e_ratio": case.e_ratio, "solve_wall_s": outcome["wall_s"], "host": outcome["host"],
+            "pid": outcome["pid"], "git_commit": git["commit"], "git_dirty": git["dirty"], "finished_utc": utc_now()}
+
+
+def _failure(outcome: dict, solve: SolveSpec, case) -> dict:
+    return {"theta_deg": case.theta_deg, "temperature_K": case.temperature_K,
+            "solved_temperature_K": solve.solve_temperature_K, "error_type": outcome["error_type"],
+            "error": outcome["error"], "traceback": outcome.get("traceback"), "wall_s": outcome["wall_s"],
+            "host": outcome["host"], "pid": outcome["pid"], "finished_utc": utc_now()}

@@ -1,0 +1,83 @@
+"""A deterministic stand-in for the FEM backend, for testing the runner's mechanics only.
+
+It has the signatures of `fem.solve_flexure_system`, `fem.youngs_modulus_Pa` and `fem.load_calibration`
+and the property the E-scaling mode relies on: without thermal strain F(x; θ, T) = E(T)/E0 · F(x; θ, 300 K).
+Curves are F = E(T)/E0 · (k(θ) x + g(θ) x³ + c x⁵) with k, g shaped like the published fits, then fitted by
+least squares like the FEM does. Physics tests of the real FEM live in tests/fem; the real-FEM campaign
+tests are in test_campaign_fem.py.
+
+Environment knobs (they reach process-pool and Dask workers too):
+``CAMPAIGN_FAKE_FAIL_THETA``  comma-separated θ values (deg) whose solves raise RuntimeError.
+``CAMPAIGN_FAKE_DELAY_S``     seconds each solve sleeps (to have cases in flight).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+E0_Pa = 170e9
+CALLS_FILE_ENV = "CAMPAIGN_FAKE_CALLS_FILE"
+
+
+def youngs_modulus_Pa(temperature_K):
+    return E0_Pa * (1.0 - 5e-5 * (np.asarray(temperature_K, dtype=float) - 300.0))
+
+
+def load_calibration(path):
+    with open(path, encoding="utf-8") as fh:
+        return json.load(fh)
+
+
+@dataclass(frozen=True)
+class FakeResult:
+    theta_deg: float
+    temperature_K: float
+    displacement_m: np.ndarray
+    force_N: np.ndarray
+    K_N_per_m: float
+    Gamma_N_per_m3: float
+    fit_rms_residual_N: float
+    newton_iterations: list = field(default_factory=list)
+    success: bool = True
+    message: str = "converged"
+
+    def to_dict(self):
+        return {"theta_deg": self.theta_deg, "temperature_K": self.temperature_K,
+                "displacement_m": self.displacement_m.tolist(), "force_N": self.force_N.tolist(),
+                "K_N_per_m": self.K_N_per_m, "Gamma_N_per_m3": self.Gamma_N_per_m3,
+                "fit_rms_residual_N": self.fit_rms_residual_N, "newton_iterations": list(self.newton_iterations),
+                "success": self.success, "message": self.message}
+
+
+def solve_flexure_system(theta_deg, temperature_K, *, mesh="default", thermal_strain=False, poisson_ratio=0.22,
+                         calibration=None, displacement_m=np.arange(16) * 2e-6):
+    fail = os.environ.get("CAMPAIGN_FAKE_FAIL_THETA", "")
+    if fail and any(abs(float(t) - theta_deg) < 1e-12 for t in fail.split(",")):
+        raise RuntimeError(f"fake Newton failure at theta_deg={theta_deg!r}")
+    if temperature_K <= 0:
+        raise ValueError(f"temperature_K must be > 0; got {temperature_K!r}")
+    delay = float(os.environ.get("CAMPAIGN_FAKE_DELAY_S", "0") or 0)
+    if delay:
+        time.sleep(delay)
+    calls = os.environ.get(CALLS_FILE_ENV)
+    if calls:  # one line per solve: lets tests count solves across processes
+        with open(calls, "a", encoding="utf-8") as fh:
+            fh.write(f"{theta_deg!r},{temperature_K!r}\n")
+    x = np.asarray(displacement_m, dtype=float)
+    k = 340.71 * (1.0 - 0.278 * theta_deg + 0.031 * theta_deg**2) * (1.0 + 0.01 * (poisson_ratio - 0.22))
+    g = 8.7128e10 * (1.0 - 0.082 * theta_deg)
+    c = 2.0e19 * {"coarse": 1.1, "default": 1.0, "fine": 0.99}[mesh]
+    scale = float(youngs_modulus_Pa(temperature_K)) / E0_Pa
+    if thermal_strain:
+        k *= 1.0 + 1e-4 * (temperature_K - 300.0)
+    force = scale * (k * x + g * x**3 + c * x**5)
+    A = np.column_stack([x, x**3])
+    (K, G), *_ = np.linalg.lstsq(A, force, rcond=None)
+    rms = float(np.sqrt(np.mean((A @ [K, G] - force) ** 2)))
+    return FakeResult(float(theta_deg), float(temperature_K), x, force, float(K), float(G), rms,
+                      [2] * max(0, len(x) - 1))

@@ -1,0 +1,130 @@
+"""Config validation: every malformed config is refused before any work, naming the key."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from campaign_helpers import write_config
+
+from fem.campaign import ConfigError, load_config
+from fem.campaign._cli import main
+
+
+def test_small_config_expands_grid(small_config):
+    cfg = load_config(small_config)
+    assert cfg.theta_deg == (-1.0, 0.0, 1.0)
+    assert cfg.temperature_K == (240.0, 300.0, 360.0)
+    assert len(cfg.displacement_m) == 16 and cfg.displacement_m[0] == 0.0 and cfg.displacement_m[-1] == 30e-6
+    assert cfg.n_cases == 9 and cfg.temperature_mode == "e_scaling"
+
+
+def test_ranges_are_exact_decimals_without_drift(tmp_path):
+    """-2 + i*0.08 accumulates float error; generated values must equal the decimal literals exactly."""
+    path = write_config(tmp_path, theta="{ start = -2.0, stop = 2.0, step = 0.08 }",
+                        temperature="{ start = 240, stop = 360, step = 10 }")
+    cfg = load_config(path)
+    assert len(cfg.theta_deg) == 51 and len(cfg.temperature_K) == 13
+    assert cfg.theta_deg == tuple(float(f"{(-200 + 8 * i) / 100:.2f}") for i in range(51))
+    assert 0.0 in cfg.theta_deg and cfg.theta_deg[25] == 0.0
+    assert cfg.displacement_m == tuple(float(f"{2 * i}e-6") for i in range(16))
+
+
+def test_shipped_configs_load():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2] / "data" / "campaigns"
+    if not (root.parent / "calibration" / "flexure_calibration.json").exists():
+        pytest.skip("the FEM's calibration file is not committed yet")  # TODO(campaign): remove once it is
+    paper = load_config(root / "paper.toml")
+    assert (len(paper.theta_deg), len(paper.temperature_K), len(paper.displacement_m)) == (51, 13, 16)
+    assert paper.n_cases * len(paper.displacement_m) == 10_608  # the paper's sweep size
+    assert paper.temperature_mode == "e_scaling" and paper.mesh == "default"
+    quick = load_config(root / "quick.toml")
+    assert (len(quick.theta_deg), len(quick.temperature_K)) == (5, 3) and quick.mesh == "coarse"
+
+
+def test_toml_and_json_configs_hash_equal(tmp_path, small_config):
+    import tomllib
+
+    doc = tomllib.loads(small_config.read_text())
+    js = small_config.with_suffix(".json")
+    js.write_text(json.dumps(doc))
+    assert load_config(js).config_sha256 == load_config(small_config).config_sha256
+    other = write_config(tmp_path / "o", temperature="[240.0, 300.0]")
+    assert load_config(other).config_sha256 != load_config(small_config).config_sha256
+
+
+BAD = [
+    # (kwargs for write_config, fragment the message must contain)
+    ({"theta": "{ start = -2.0, stop = 2.0, step = 0.0 }"}, "grid.theta_deg.step"),
+    ({"theta": "{ start = 2.0, stop = -2.0, step = 0.08 }"}, "'grid.theta_deg' is an empty range"),
+    ({"theta": "{ start = 2.0, stop = -2.0, step = -0.08 }"}, "'grid.theta_deg' is a reversed range"),
+    ({"theta": "{ start = -2.0, stop = 2.0, step = 0.07 }"}, "'grid.theta_deg': stop 2.0 is not start"),
+    ({"theta": "[]"}, "'grid.theta_deg' is an empty list"),
+    ({"theta": "[0.0, 1.0, 0.5]"}, "'grid.theta_deg' must be strictly increasing"),
+    ({"theta": '["zero"]'}, "'grid.theta_deg[0]' must be a number"),
+    ({"theta": "[true]"}, "'grid.theta_deg[0]' must be a number"),
+    ({"theta": '"0.0"'}, "'grid.theta_deg' must be a list of numbers or a table"),
+    ({"theta": "{ start = -2.0, stop = 2.0, stepp = 0.08 }"}, "unknown key(s) in 'grid.theta_deg': ['stepp']"),
+    ({"temperature": "{ start = 240, stop = 360, step = '10' }"}, "'grid.temperature_K.step' must be a number"),
+    ({"temperature": "[0.0, 300.0]"}, "'grid.temperature_K' values must be > 0 K"),
+    ({"displacement": "[-1e-6, 0.0]"}, "'grid.displacement_m' values must be >= 0 m"),
+    ({"mesh": "medium"}, "'model.mesh' must be one of ['coarse', 'default', 'fine']; got 'medium'"),
+    ({"thermal_strain": '"no"'}, "'model.thermal_strain' must be true or false"),
+    ({"extra_model": "poisson_ratio = 0.6"}, "'model.poisson_ratio' must be in the open interval"),
+    ({"extra_model": "poison_ratio = 0.22"}, "unknown key(s) in 'model': ['poison_ratio']"),
+    ({"extra_top": 'seed = 3'}, "unknown key(s) in top level: ['seed']"),
+    ({"mode": "scaled"}, "'solve.temperature_mode' must be one of ['e_scaling', 'explicit']"),
+    ({"thermal_strain": "true"}, "'e_scaling' needs 'model.thermal_strain' = false"),
+    ({"campaign_id": "has space"}, "'campaign_id' must be"),
+]
+
+
+@pytest.mark.parametrize(("kwargs", "fragment"), BAD, ids=[b[1][:40] for b in BAD])
+def test_malformed_config_is_refused_naming_the_key(tmp_path, kwargs, fragment):
+    path = write_config(tmp_path, **kwargs)
+    with pytest.raises(ConfigError) as info:
+        load_config(path)
+    assert fragment in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_schema_version_and_missing_keys(tmp_path, small_config):
+    text = small_config.read_text()
+    bad = tmp_path / "v2.toml"
+    bad.write_text(text.replace("schema_version = 1", "schema_version = 2"))
+    (tmp_path / "calibration.json").write_text("{}")
+    with pytest.raises(ConfigError, match=r"'schema_version' 2 is not supported; this reader knows \[1\]"):
+        load_config(bad)
+    bad.write_text(text.replace('mesh = "coarse"\n', ""))
+    with pytest.raises(ConfigError, match=r"missing required key\(s\) in 'model': \['mesh'\]"):
+        load_config(bad)
+    bad.write_text(text.replace('calibration = "calibration.json"', 'calibration = "nope.json"'))
+    with pytest.raises(ConfigError, match="'model.calibration' file .*nope.json cannot be read"):
+        load_config(bad)
+    bad.write_text("schema = ")
+    with pytest.raises(ConfigError, match="is not valid TOML"):
+        load_config(bad)
+    yaml = small_config.with_suffix(".yaml")
+    yaml.write_text("schema: gyrobeam/campaign")
+    with pytest.raises(ConfigError, match="must end in .toml or .json; got '.yaml'"):
+        load_config(yaml)
+
+
+def test_cli_refuses_bad_config_before_any_work(tmp_path, capsys):
+    """Exit 1, one line naming the key, and no output directory created."""
+    path = write_config(tmp_path, theta="{ start = -2.0, stop = 2.0, step = 0 }")
+    out = tmp_path / "out"
+    assert main(["run", str(path), "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "grid.theta_deg.step" in err and "Traceback" not in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("argv", [["run", "x.toml"], ["run", "x.toml", "--out", "o", "--workers", "0"],
+                                  ["run", "x.toml", "--out", "o", "--workers", "two"], ["status"], ["frobnicate"]])
+def test_cli_usage_errors_exit_2(argv, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    assert info.value.code == 2
