@@ -1,5 +1,8 @@
 """Versioned stiffness surrogates K(θ, T), Γ(θ, T) for the gyroscope's support beams.
 
+``load`` is the entry point of the dynamics layer; it never imports scikit-learn or scipy (fitting,
+in :mod:`surrogate.fit`, does).
+
 >>> from surrogate import load
 >>> round(float(load("zhang2022").evaluate(0.0, 300.0).K_N_per_m), 2)
 340.71
@@ -10,13 +13,17 @@ from __future__ import annotations
 from pathlib import Path
 
 from surrogate.base import StiffnessSurrogate, StiffnessValues
-from surrogate.errors import OutOfDomainError, SurrogateError, UnknownSurrogateError
+from surrogate.errors import (CampaignError, FitError, IntegrityError, InvalidReferenceError, OutOfDomainError,
+                              SchemaVersionError, SurrogateError, UnknownSurrogateError)
 from surrogate.published import PublishedPolynomial
+from surrogate.store import StoredSurrogate, SurrogateStore
 
-__all__ = ["load", "StiffnessSurrogate", "StiffnessValues", "PublishedPolynomial",
-           "SurrogateError", "OutOfDomainError", "UnknownSurrogateError"]
+__all__ = ["load", "StiffnessSurrogate", "StiffnessValues", "PublishedPolynomial", "StoredSurrogate",
+           "SurrogateStore", "SurrogateError", "OutOfDomainError", "UnknownSurrogateError",
+           "InvalidReferenceError", "SchemaVersionError", "IntegrityError", "CampaignError", "FitError"]
 
-_BUILTIN = {"zhang2022": PublishedPolynomial}
+#: Built-in surrogates: name -> class (each has the single version 1).
+BUILTIN = {"zhang2022": PublishedPolynomial}
 
 
 def load(ref: str, store: str | Path | None = None) -> StiffnessSurrogate:
@@ -26,17 +33,23 @@ def load(ref: str, store: str | Path | None = None) -> StiffnessSurrogate:
     ----------
     ref : str
         ``"zhang2022"`` (the built-in published polynomial, also ``"zhang2022@1"``), or
-        ``"NAME@N"`` / ``"NAME@latest"`` for a stored version.
+        ``"NAME@N"`` / ``"NAME@latest"`` / ``"NAME"`` for a stored version; ``latest`` resolves to the
+        highest version and the returned object's ``ref`` records it exactly.
     store : path, optional
         Surrogate store directory (default ``./data/surrogates``).
 
     Raises
     ------
     UnknownSurrogateError
-        If `ref` names no known surrogate.
+        If `ref` names no known surrogate or version (:class:`InvalidReferenceError` if malformed).
+    IntegrityError
+        If the stored file fails its sha256 integrity check.
+    SchemaVersionError
+        If the stored document has an unknown schema or schema_version.
     """
-    name, _, version = ref.partition("@")
-    if name in _BUILTIN and version in ("", "1", "latest"):
-        return _BUILTIN[name]()
-    raise UnknownSurrogateError(f"Unknown surrogate reference {ref!r}; built in: "
-                                f"{sorted(_BUILTIN)} (stored versions are not available yet).")
+    name, _, version = str(ref).partition("@")
+    if name in BUILTIN:
+        if version in ("", "1", "v0001", "latest"):
+            return BUILTIN[name]()
+        raise UnknownSurrogateError(f"Built-in surrogate {name!r} has only version 1; got {ref!r}.")
+    return SurrogateStore(store).load(ref)

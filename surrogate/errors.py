@@ -13,3 +13,23 @@ class OutOfDomainError(SurrogateError):
 
 class UnknownSurrogateError(SurrogateError):
     """A surrogate reference names no known surrogate or version."""
+
+
+class InvalidReferenceError(UnknownSurrogateError):
+    """A surrogate name or version is malformed (e.g. contains a path separator or ``..``)."""
+
+
+class SchemaVersionError(SurrogateError):
+    """A document has an unknown ``schema`` or a ``schema_version`` this package cannot read."""
+
+
+class IntegrityError(SurrogateError):
+    """A stored file does not match the checksum recorded beside it (the integrity check failed)."""
+
+
+class CampaignError(SurrogateError):
+    """A campaign directory is missing files, has malformed tables or fails its manifest checksums."""
+
+
+class FitError(SurrogateError):
+    """A fit cannot be made from the given data (too few points, non-positive stiffness...)."""

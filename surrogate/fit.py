@@ -1,0 +1,242 @@
+"""Fit K(θ, T) and Γ(θ, T) to a campaign's stiffness table.
+
+Two model forms (see :mod:`surrogate.forms`):
+
+``paper`` → ``separable-polynomial``
+    K = (a + bT)(c3θ³ + c2θ² + c1θ + c0), Γ = (a + bT)(c1θ + c0), the form of the paper's eq. (16), so
+    its coefficients compare one to one with the published ones. Only the product of the two factors is
+    determined by data; the scale gauge is fixed by giving the θ-polynomial the published constant term
+    c0 (K: 1.449929, Γ: 25236.871261). This is a choice of units for the two factors, not a fit to the
+    published numbers: the product (every prediction) is independent of it, and the gauge-free
+    invariants (value at θ = 0, T = 300 K; relative T slope; c_k/c0) are reported beside it.
+``polynomial`` → ``standardized-polynomial``
+    A general scikit-learn model, StandardScaler → PolynomialFeatures(degree) → LinearRegression on
+    (θ, T), one per output, with the total degree chosen by cross-validation grouped by θ (whole θ
+    columns are held out, so the score measures interpolation between angles). Stored as plain numbers.
+
+Both forms minimise *relative* residuals (weights 1/y²): the acceptance tolerances are relative, and K
+varies by a factor ≈ 3 over the θ range. scikit-learn and scipy are imported only here, never at load.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from surrogate.campaign import Campaign
+from surrogate.errors import FitError
+from surrogate.forms import OUTPUTS, evaluate_model
+from surrogate.published import ZHANG2022_COEFFICIENTS
+
+logger = logging.getLogger(__name__)
+
+FORMS = {"paper": "separable-polynomial", "polynomial": "standardized-polynomial"}
+#: θ-polynomial degree of each output in the paper's form (eq. 16).
+PAPER_THETA_DEGREE = {"K_N_per_m": 3, "Gamma_N_per_m3": 1}
+#: Gauge: constant term c0 of the θ-polynomial, the published convention (eq. 16).
+PAPER_GAUGE_C0 = {"K_N_per_m": ZHANG2022_COEFFICIENTS["K"]["theta"][-1],
+                  "Gamma_N_per_m3": ZHANG2022_COEFFICIENTS["Gamma"]["theta"][-1]}
+REFERENCE_TEMPERATURE_K = 300.0
+POLYNOMIAL_DEGREES = tuple(range(1, 7))
+CV_FOLDS = 5
+
+_CAMPAIGN_COLUMN = {"K_N_per_m": "K_N_per_m", "Gamma_N_per_m3": "Gamma_N_per_m3"}
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """A fitted model block with its validity domain and metrics (the body of a surrogate document)."""
+
+    model: dict[str, Any]
+    domain: dict[str, list[float]]
+    metrics: dict[str, Any]
+    fit: dict[str, Any]
+
+
+# --------------------------------------------------------------------------- paper (separable) form
+def fit_separable(theta_deg: NDArray[np.float64], temperature_K: NDArray[np.float64],
+                  y: NDArray[np.float64], theta_degree: int, gauge_c0: float) -> dict[str, list[float]]:
+    """Least-squares fit (relative residuals) of ``y = (a + bT)·Σ_j c_j θ^j``.
+
+    Starts from the rank-1 part (SVD) of the unconstrained bilinear fit Σ d_ij T^i θ^j, then refines
+    with scipy's ``least_squares`` at c0 = 1 and finally rescales to ``c0 = gauge_c0``.
+
+    Returns
+    -------
+    dict
+        ``{"temperature": [a, b], "theta": [c_d, ..., c_0]}`` (θ highest power first).
+    """
+    from scipy.optimize import least_squares
+
+    weight = 1.0 / np.abs(y)
+    basis_T = np.column_stack([np.ones_like(temperature_K), temperature_K])
+    basis_theta = np.column_stack([theta_deg ** j for j in range(theta_degree + 1)])
+    design = (basis_T[:, :, None] * basis_theta[:, None, :]).reshape(len(y), -1)
+    d, *_ = np.linalg.lstsq(design * weight[:, None], y * weight, rcond=None)
+    u, s, vt = np.linalg.svd(d.reshape(2, theta_degree + 1))
+    t0, p0 = u[:, 0] * s[0], vt[0]
+    if p0[0] == 0.0:
+        raise FitError("The fitted θ-polynomial has a zero constant term; the paper's gauge cannot be fixed.")
+    t0, p0 = t0 * p0[0], p0 / p0[0]
+
+    def residual(params: NDArray[np.float64]) -> NDArray[np.float64]:
+        a, b, *c = params
+        poly = 1.0 + sum(cj * theta_deg ** (j + 1) for j, cj in enumerate(c))
+        return ((a + b * temperature_K) * poly - y) * weight
+
+    solution = least_squares(residual, np.concatenate([t0, p0[1:]]), x_scale="jac", xtol=1e-15,
+                             ftol=1e-15, gtol=1e-15, method="lm")
+    a, b, *c = solution.x
+    theta_low_first = np.concatenate([[1.0], c]) * gauge_c0
+    return {"temperature": [float(a / gauge_c0), float(b / gauge_c0)],
+            "theta": [float(v) for v in theta_low_first[::-1]]}
+
+
+def separable_invariants(term: dict[str, list[float]]) -> dict[str, Any]:
+    """Gauge-free numbers of ``(a + bT)·p(θ)``: value at θ = 0, T = 300 K, relative T slope b/(a + 300 b)
+    in 1/K, and the normalised θ coefficients c_k/c0 in deg⁻ᵏ (lowest power first, k ≥ 1)."""
+    a, b = term["temperature"]
+    theta_low_first = term["theta"][::-1]
+    c0 = theta_low_first[0]
+    return {"value_at_theta0_T300": (a + b * REFERENCE_TEMPERATURE_K) * c0,
+            "relative_T_slope_per_K": b / (a + b * REFERENCE_TEMPERATURE_K),
+            "theta_coef_over_c0_low_first": [c / c0 for c in theta_low_first[1:]]}
+
+
+def _fit_paper_model(theta: NDArray[np.float64], temp: NDArray[np.float64],
+                     targets: dict[str, NDArray[np.float64]]) -> dict[str, Any]:
+    model: dict[str, Any] = {"form": "separable-polynomial"}
+    for output in OUTPUTS:
+        model[output] = fit_separable(theta, temp, targets[output], PAPER_THETA_DEGREE[output],
+                                      PAPER_GAUGE_C0[output])
+    return model
+
+
+# --------------------------------------------------------------------------- general polynomial form
+def _polynomial_pipeline(degree: int):  # type: ignore[no-untyped-def]
+    from sklearn.linear_model import LinearRegression
+    from sklearn.pipeline import make_pipeline
+    from sklearn.preprocessing import PolynomialFeatures, StandardScaler
+
+    return make_pipeline(StandardScaler(), PolynomialFeatures(degree=degree, include_bias=False),
+                         LinearRegression())
+
+
+def fit_standardized(x: NDArray[np.float64], y: NDArray[np.float64], degree: int) -> dict[str, Any]:
+    """Fit StandardScaler → PolynomialFeatures(degree) → LinearRegression with weights 1/y² and return
+    its plain numbers ``x_mean, x_scale, powers, coef, intercept, degree``."""
+    pipeline = _polynomial_pipeline(degree)
+    pipeline.fit(x, y, linearregression__sample_weight=1.0 / y ** 2)
+    scaler, features, regression = (pipeline[i] for i in range(3))
+    return {"degree": degree, "x_mean": scaler.mean_.tolist(), "x_scale": scaler.scale_.tolist(),
+            "powers": features.powers_.tolist(), "coef": regression.coef_.tolist(),
+            "intercept": float(regression.intercept_)}
+
+
+def _fit_polynomial_model(theta: NDArray[np.float64], temp: NDArray[np.float64],
+                          targets: dict[str, NDArray[np.float64]],
+                          degrees: dict[str, int]) -> dict[str, Any]:
+    x = np.column_stack([theta, temp])
+    model: dict[str, Any] = {"form": "standardized-polynomial"}
+    for output in OUTPUTS:
+        model[output] = fit_standardized(x, targets[output], degrees[output])
+    return model
+
+
+# --------------------------------------------------------------------------- cross-validation, metrics
+def _theta_folds(theta: NDArray[np.float64]) -> list[tuple[NDArray[np.intp], NDArray[np.intp]]]:
+    """Grouped K-fold over θ: unique angles dealt round-robin into ≤ CV_FOLDS folds (deterministic)."""
+    angles = np.unique(theta)
+    n_folds = min(CV_FOLDS, len(angles))
+    fold_of_angle = {angle: k % n_folds for k, angle in enumerate(angles)}
+    fold = np.array([fold_of_angle[t] for t in theta])
+    return [(np.flatnonzero(fold != k), np.flatnonzero(fold == k)) for k in range(n_folds)]
+
+
+def _relative_errors(model: dict[str, Any], theta: NDArray[np.float64], temp: NDArray[np.float64],
+                     targets: dict[str, NDArray[np.float64]]) -> dict[str, NDArray[np.float64]]:
+    predicted = dict(zip(OUTPUTS, evaluate_model(model, theta, temp)))
+    return {o: (predicted[o] - targets[o]) / targets[o] for o in OUTPUTS}
+
+
+def _cross_validate(fit_model: Callable[..., dict[str, Any]], theta: NDArray[np.float64],
+                    temp: NDArray[np.float64], targets: dict[str, NDArray[np.float64]]) -> dict[str, NDArray[np.float64]]:
+    """Held-out relative errors of every point, each predicted by a model fitted without its θ column."""
+    errors = {o: np.empty_like(theta) for o in OUTPUTS}
+    for train, test in _theta_folds(theta):
+        model = fit_model(theta[train], temp[train], {o: v[train] for o, v in targets.items()})
+        held_out = _relative_errors(model, theta[test], temp[test], {o: v[test] for o, v in targets.items()})
+        for o in OUTPUTS:
+            errors[o][test] = held_out[o]
+    return errors
+
+
+def _summary(errors: NDArray[np.float64]) -> dict[str, float]:
+    return {"rms_rel_err": float(np.sqrt(np.mean(errors ** 2))), "max_rel_err": float(np.max(np.abs(errors)))}
+
+
+def fit_campaign(campaign: Campaign, form: str = "paper") -> FitResult:
+    """Fit a surrogate of `form` (``"paper"`` or ``"polynomial"``) to a campaign's stiffness table.
+
+    Raises
+    ------
+    FitError
+        If `form` is unknown, the table has fewer than 3 angles or 2 temperatures (the paper form's
+        cubic in θ needs 4), or a stiffness is not positive.
+    """
+    if form not in FORMS:
+        raise FitError(f"Unknown surrogate form {form!r}. Pick one of {sorted(FORMS)}.")
+    table = campaign.stiffness
+    theta, temp = table["theta_deg"], table["temperature_K"]
+    targets = {o: table[_CAMPAIGN_COLUMN[o]] for o in OUTPUTS}
+    n_theta, n_temp = len(np.unique(theta)), len(np.unique(temp))
+    needed_theta = PAPER_THETA_DEGREE["K_N_per_m"] + 2 if form == "paper" else 3
+    if n_theta < needed_theta or n_temp < 2:
+        raise FitError(f"campaign {campaign.campaign_id!r} has {n_theta} angle(s) and {n_temp} "
+                       f"temperature(s); the {form!r} form needs >= {needed_theta} angles (one held out in "
+                       "cross-validation) and >= 2 temperatures.")
+    for o in OUTPUTS:
+        if np.any(targets[o] <= 0.0):
+            k = int(np.flatnonzero(targets[o] <= 0.0)[0])
+            raise FitError(f"{o}={targets[o][k]!r} at theta_deg={theta[k]:g}, temperature_K={temp[k]:g} is not "
+                           "positive; a support stiffness must be > 0.")
+
+    metrics: dict[str, Any] = {"n_points": int(len(theta)), "n_theta": n_theta, "n_temperature": n_temp,
+                               "campaign_max_fit_rms_residual_N": float(np.max(table["fit_rms_residual_N"]))}
+    if form == "paper":
+        model = _fit_paper_model(theta, temp, targets)
+        cv = _cross_validate(_fit_paper_model, theta, temp, targets)
+        fit_info = {"form": form, "weighting": "relative residuals (1/y^2)",
+                    "gauge": {"convention": "zhang2022: theta-polynomial constant term c0 equals the "
+                              "published one", "c0": dict(PAPER_GAUGE_C0)},
+                    "theta_degree": dict(PAPER_THETA_DEGREE)}
+        metrics["invariants"] = {o: separable_invariants(model[o]) for o in OUTPUTS}
+    else:
+        cv_by_degree: dict[str, dict[int, dict[str, float]]] = {o: {} for o in OUTPUTS}
+        cv_errors: dict[str, dict[int, NDArray[np.float64]]] = {o: {} for o in OUTPUTS}
+        for degree in POLYNOMIAL_DEGREES:
+            errors = _cross_validate(
+                lambda th, te, tg, d=degree: _fit_polynomial_model(th, te, tg, dict.fromkeys(OUTPUTS, d)),
+                theta, temp, targets)
+            for o in OUTPUTS:
+                cv_by_degree[o][degree] = _summary(errors[o])
+                cv_errors[o][degree] = errors[o]
+        chosen = {o: min(POLYNOMIAL_DEGREES, key=lambda d, o=o: cv_by_degree[o][d]["rms_rel_err"])
+                  for o in OUTPUTS}
+        logger.info("cross-validated polynomial degrees: %s", chosen)
+        model = _fit_polynomial_model(theta, temp, targets, chosen)
+        cv = {o: cv_errors[o][chosen[o]] for o in OUTPUTS}
+        fit_info = {"form": form, "weighting": "relative residuals (1/y^2)", "chosen_degree": chosen,
+                    "cv_by_degree": {o: {str(d): s for d, s in v.items()} for o, v in cv_by_degree.items()}}
+    train = _relative_errors(model, theta, temp, targets)
+    for o in OUTPUTS:
+        metrics[o] = {"train": _summary(train[o]), "cv": _summary(cv[o])}
+    metrics["cv_scheme"] = (f"grouped {len(_theta_folds(theta))}-fold over theta (whole angle columns held out, "
+                            "angles dealt round-robin)")
+    domain = {"theta_deg": [float(theta.min()), float(theta.max())],
+              "temperature_K": [float(temp.min()), float(temp.max())]}
+    return FitResult(model=model, domain=domain, metrics=metrics, fit=fit_info)

@@ -1,0 +1,81 @@
+"""Fixtures: small hand-made campaign directories in the contract format (/tmp/team.md §Interfaces 2).
+
+The synthetic stiffness is *not* the published polynomial: it is the trapezoidal-beam closed form of
+shared/reference/equations.md §2.3 (both sidewalls inclined by θ, top width 15 µm, depth 80 µm):
+K ∝ ∫ w(z)³ dz = h w_b³ (1 − 1.5a + a² − a³/4), Γ ∝ cross-section area h w_b (1 − a/2), with
+a = 2h tan θ / w_b, both scaled by E(T)/E0 = 1 − 5e-5 (T − 300 K). With ``exact=True`` tan θ is replaced
+by θ [rad], which makes K exactly cubic and Γ exactly linear in θ (the paper's form can then recover the
+coefficients to rounding).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pytest
+
+DEPTH_M, TOP_WIDTH_M = 80e-6, 15e-6
+K0_N_PER_M, GAMMA0_N_PER_M3 = 379.0, 9.0e10  # beam-theory order of magnitude (equations.md §2.3)
+E_SLOPE_PER_K = -5e-5
+DISPLACEMENT_M = np.arange(0.0, 30e-6 + 1e-12, 2e-6)
+
+
+def synthetic_stiffness(theta_deg: np.ndarray, temperature_K: np.ndarray, exact: bool = False):
+    """Closed-form (K [N/m], Γ [N/m³]) of a trapezoidal beam at θ [deg], T [K]."""
+    theta = np.radians(theta_deg)
+    a = 2 * DEPTH_M * (theta if exact else np.tan(theta)) / TOP_WIDTH_M
+    e = 1.0 + E_SLOPE_PER_K * (temperature_K - 300.0)
+    return (K0_N_PER_M * e * (1 - 1.5 * a + a ** 2 - a ** 3 / 4),
+            GAMMA0_N_PER_M3 * e * (1 - a / 2))
+
+
+def _sha(path: Path) -> str:
+    return "sha256:" + hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def write_campaign(directory: Path, theta_deg, temperature_K, *, exact: bool = False,
+                   campaign_id: str = "synthetic") -> Path:
+    directory.mkdir(parents=True, exist_ok=True)
+    theta, temp = (g.ravel() for g in np.meshgrid(np.asarray(theta_deg, float), np.asarray(temperature_K, float),
+                                                  indexing="ij"))
+    K, gamma = synthetic_stiffness(theta, temp, exact)
+    with open(directory / "stiffness.csv", "w") as f:
+        f.write("theta_deg,temperature_K,K_N_per_m,Gamma_N_per_m3,fit_rms_residual_N\n")
+        for row in zip(theta, temp, K, gamma):
+            f.write(",".join(repr(float(v)) for v in row) + ",0.0\n")
+    with open(directory / "forces.csv", "w") as f:
+        f.write("theta_deg,temperature_K,displacement_m,force_N\n")
+        for t, T, k, g in zip(theta, temp, K, gamma):
+            for x in DISPLACEMENT_M:
+                f.write(f"{float(t)!r},{float(T)!r},{float(x)!r},{float(k * x + g * x ** 3)!r}\n")
+    manifest = {"schema": "gyrobeam/campaign-manifest", "schema_version": 1, "campaign_id": campaign_id,
+                "created_utc": "2026-01-01T00:00:00Z", "git_commit": None, "versions": {},
+                "config_sha256": "sha256:" + "0" * 64, "calibration_sha256": None,
+                "files": {n: _sha(directory / n) for n in ("stiffness.csv", "forces.csv")}}
+    (directory / "manifest.json").write_text(json.dumps(manifest, indent=2))
+    return directory
+
+
+@pytest.fixture
+def make_campaign(tmp_path: Path) -> Callable[..., Path]:
+    """Factory: ``make_campaign(theta_deg, temperature_K, exact=False, name="campaign") -> Path``."""
+
+    def make(theta_deg, temperature_K, *, exact: bool = False, name: str = "campaign") -> Path:
+        return write_campaign(tmp_path / name, theta_deg, temperature_K, exact=exact, campaign_id=name)
+
+    return make
+
+
+@pytest.fixture
+def quick_campaign(make_campaign) -> Path:
+    """9 angles × 3 temperatures of the closed form (tan θ, i.e. not exactly in the paper's form)."""
+    return make_campaign(np.linspace(-2, 2, 9), [240.0, 300.0, 360.0], name="quick")
+
+
+@pytest.fixture
+def store_dir(tmp_path: Path) -> Path:
+    return tmp_path / "store"

@@ -1,0 +1,143 @@
+"""The versioned write-once store: round trip, integrity check, schema versions, references."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+
+import numpy as np
+import pytest
+
+import surrogate
+from surrogate import (IntegrityError, InvalidReferenceError, OutOfDomainError, SchemaVersionError,
+                       SurrogateStore, UnknownSurrogateError)
+from surrogate.campaign import read_campaign
+from surrogate.fit import fit_campaign
+from surrogate.forms import evaluate_model
+
+
+def _save(store_dir, campaign_dir, name="fem", form="paper"):
+    campaign = read_campaign(campaign_dir)
+    result = fit_campaign(campaign, form)
+    body = {"model": result.model, "domain": result.domain, "metrics": result.metrics,
+            "provenance": {"campaign": campaign.provenance()}}
+    return result, SurrogateStore(store_dir).save(name, body)
+
+
+@pytest.mark.parametrize("form", ["paper", "polynomial"])
+def test_round_trip_gives_identical_predictions(quick_campaign, store_dir, form):
+    result, saved = _save(store_dir, quick_campaign, form=form)
+    loaded = surrogate.load("fem@1", store=store_dir)
+    theta, temp = np.meshgrid(np.linspace(-2, 2, 41), np.linspace(240, 360, 7), indexing="ij")
+    in_memory = evaluate_model(result.model, theta, temp)
+    values = loaded.evaluate(theta, temp)
+    np.testing.assert_array_equal(values.K_N_per_m, in_memory[0])
+    np.testing.assert_array_equal(values.Gamma_N_per_m3, in_memory[1])
+    assert values.K_N_per_m.shape == (41, 7)
+    assert loaded.ref == saved.ref == "fem@1"
+    assert loaded.provenance["campaign"]["campaign_id"] == "quick"
+    assert loaded.provenance["campaign"]["results_sha256"]["stiffness.csv"].startswith("sha256:")
+
+
+def test_versions_are_write_once_and_latest_resolves_to_the_exact_version(quick_campaign, store_dir):
+    _save(store_dir, quick_campaign)
+    first = (store_dir / "fem" / "v0001" / "surrogate.json").read_bytes()
+    _, second = _save(store_dir, quick_campaign, form="polynomial")
+    assert second.ref == "fem@2"
+    assert (store_dir / "fem" / "v0001" / "surrogate.json").read_bytes() == first
+    latest = surrogate.load("fem@latest", store=store_dir)
+    assert latest.ref == "fem@2" and latest.provenance["requested"] == "fem@latest"
+    assert surrogate.load("fem", store=store_dir).ref == "fem@2"
+    assert surrogate.load("fem@v0001", store=store_dir).form == "separable-polynomial"
+    assert SurrogateStore(store_dir).versions("fem") == [1, 2]
+
+
+@pytest.mark.parametrize("offset", [0, 100, -3])
+def test_one_changed_byte_is_refused_by_the_integrity_check(quick_campaign, store_dir, offset):
+    _save(store_dir, quick_campaign)
+    path = store_dir / "fem" / "v0001" / "surrogate.json"
+    raw = bytearray(path.read_bytes())
+    raw[offset] ^= 0x01
+    path.chmod(0o644)
+    path.write_bytes(bytes(raw))
+    with pytest.raises(IntegrityError, match="integrity check failed for .*surrogate.json"):
+        surrogate.load("fem@1", store=store_dir)
+
+
+def test_a_changed_checksum_file_is_refused(quick_campaign, store_dir):
+    _save(store_dir, quick_campaign)
+    sums = store_dir / "fem" / "v0001" / "SHA256SUMS"
+    sums.chmod(0o644)
+    text = sums.read_text()
+    sums.write_text(("0" if text[0] != "0" else "1") + text[1:])
+    with pytest.raises(IntegrityError, match="integrity check failed"):
+        surrogate.load("fem@1", store=store_dir)
+
+
+def _rewrite_with_valid_checksum(directory, change):
+    path = directory / "surrogate.json"
+    document = json.loads(path.read_text())
+    change(document)
+    raw = json.dumps(document).encode()
+    for f in (path, directory / "SHA256SUMS"):
+        f.chmod(0o644)
+    path.write_bytes(raw)
+    (directory / "SHA256SUMS").write_text(f"{hashlib.sha256(raw).hexdigest()}  surrogate.json\n")
+
+
+def test_unknown_schema_version_is_refused_by_name(quick_campaign, store_dir):
+    _save(store_dir, quick_campaign)
+    _rewrite_with_valid_checksum(store_dir / "fem" / "v0001", lambda d: d.update(schema_version=99))
+    with pytest.raises(SchemaVersionError, match=r"schema_version 99; this package reads schema "
+                                                 r"'gyrobeam/surrogate' versions \[1\]"):
+        surrogate.load("fem@1", store=store_dir)
+
+
+def test_unknown_schema_and_model_form_are_refused(quick_campaign, store_dir):
+    _save(store_dir, quick_campaign)
+    directory = store_dir / "fem" / "v0001"
+    _rewrite_with_valid_checksum(directory, lambda d: d["model"].update(form="neural-net"))
+    with pytest.raises(SchemaVersionError, match="unknown model form 'neural-net'"):
+        surrogate.load("fem@1", store=store_dir)
+    _rewrite_with_valid_checksum(directory, lambda d: d.update(schema="someone/else"))
+    with pytest.raises(SchemaVersionError, match="has schema 'someone/else'"):
+        surrogate.load("fem@1", store=store_dir)
+
+
+def test_a_version_copied_under_another_number_is_refused(quick_campaign, store_dir):
+    _save(store_dir, quick_campaign)
+    import shutil
+
+    shutil.copytree(store_dir / "fem" / "v0001", store_dir / "fem" / "v0002")
+    with pytest.raises(IntegrityError, match="claims to be fem@1, but is stored as fem@2"):
+        surrogate.load("fem@2", store=store_dir)
+
+
+@pytest.mark.parametrize("ref", ["../etc@1", "a/b@1", "fem@0", "fem@-1", "fem@1.5", "fem@../../x", "", ".."])
+def test_malformed_references_are_refused_before_touching_files(store_dir, ref):
+    with pytest.raises(InvalidReferenceError):
+        surrogate.load(ref, store=store_dir)
+
+
+def test_unknown_names_and_versions(quick_campaign, store_dir):
+    _save(store_dir, quick_campaign)
+    with pytest.raises(UnknownSurrogateError, match="No surrogate named 'nope'"):
+        surrogate.load("nope@latest", store=store_dir)
+    with pytest.raises(UnknownSurrogateError, match=r"has no version 7 .*versions: \[1\]"):
+        surrogate.load("fem@7", store=store_dir)
+    with pytest.raises(UnknownSurrogateError, match="only version 1"):
+        surrogate.load("zhang2022@2")
+    with pytest.raises(InvalidReferenceError, match="reserved"):
+        _save(store_dir, quick_campaign, name="zhang2022")
+
+
+def test_domain_is_enforced_unless_extrapolation_is_asked_for(quick_campaign, store_dir):
+    _save(store_dir, quick_campaign)
+    model = surrogate.load("fem@1", store=store_dir)
+    with pytest.raises(OutOfDomainError, match=r"temperature_K=400.0 is outside .*temperature_K in \[240, 360\]"):
+        model.evaluate([0.0, 1.0], 400.0)
+    with pytest.warns(UserWarning, match="extrapolating surrogate 'fem@1'"):
+        values = model.evaluate(2.5, 300.0, extrapolate=True)
+    assert np.isfinite(values.K_N_per_m)
+    with pytest.raises(ValueError, match="must be finite"):
+        model.evaluate(np.nan, 300.0)
