@@ -13,14 +13,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from surrogate.base import StiffnessSurrogate, StiffnessValues
-from surrogate.errors import (CampaignError, FitError, IntegrityError, InvalidReferenceError, OutOfDomainError,
+from surrogate.errors import (CampaignError, FitError, IntegrityError, InvalidInputError, InvalidReferenceError,
+                              OutOfDomainError,
                               SchemaVersionError, SurrogateError, UnknownSurrogateError)
 from surrogate.published import PublishedPolynomial
 from surrogate.store import StoredSurrogate, SurrogateStore
 
 __all__ = ["load", "StiffnessSurrogate", "StiffnessValues", "PublishedPolynomial", "StoredSurrogate",
            "SurrogateStore", "SurrogateError", "OutOfDomainError", "UnknownSurrogateError",
-           "InvalidReferenceError", "SchemaVersionError", "IntegrityError", "CampaignError", "FitError"]
+           "InvalidReferenceError", "InvalidInputError", "SchemaVersionError", "IntegrityError", "CampaignError", "FitError"]
 
 #: Built-in surrogates: name -> class (each has the single version 1).
 BUILTIN = {"zhang2022": PublishedPolynomial}

@@ -53,7 +53,7 @@ def _fit(args: argparse.Namespace) -> int:
     from surrogate.fit import fit_campaign
     from surrogate.provenance import code_provenance
 
-    campaign = read_campaign(args.campaign)
+    campaign = read_campaign(args.campaign, allow_incomplete=args.allow_incomplete)
     result = fit_campaign(campaign, form=args.form)
     provenance = {"campaign": campaign.provenance(), **code_provenance(), "fit": result.fit}
     stored = SurrogateStore(args.store).save(args.name, {"model": result.model, "domain": result.domain,
@@ -207,6 +207,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--form", choices=("paper", "polynomial"), default="paper",
                    help="paper: K=(a+bT)(cubic in θ), Γ=(a+bT)(linear in θ); polynomial: scikit-learn "
                         "polynomial features with cross-validated degree (default: paper)")
+    p.add_argument("--allow-incomplete", action="store_true",
+                   help="fit a campaign whose manifest says cases are pending or failed")
     p.add_argument("--json", action="store_true", help="print the new reference, path and metrics as JSON")
 
     p = add("list", _list, "list built-in and stored surrogates")

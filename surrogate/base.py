@@ -14,7 +14,7 @@ from typing import Any, Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from surrogate.errors import OutOfDomainError
+from surrogate.errors import InvalidInputError, OutOfDomainError
 
 
 @dataclass(frozen=True)
@@ -56,8 +56,8 @@ class StiffnessSurrogate(ABC):
 
         Raises
         ------
-        ValueError
-            If an input is not finite or T <= 0 K.
+        InvalidInputError
+            (a ValueError) If an input is not finite or T <= 0 K.
         OutOfDomainError
             If a point lies outside `domain` and `extrapolate` is False. With `extrapolate=True`
             a :class:`UserWarning` is issued instead.
@@ -65,10 +65,10 @@ class StiffnessSurrogate(ABC):
         theta, temp = np.broadcast_arrays(np.asarray(theta_deg, dtype=float),
                                           np.asarray(temperature_K, dtype=float))
         if not (np.all(np.isfinite(theta)) and np.all(np.isfinite(temp))):
-            raise ValueError(f"theta_deg and temperature_K must be finite numbers; got "
+            raise InvalidInputError(f"theta_deg and temperature_K must be finite numbers; got "
                              f"theta_deg={theta_deg!r}, temperature_K={temperature_K!r}.")
         if np.any(temp <= 0.0):
-            raise ValueError(f"temperature_K must be > 0 K (absolute temperature); got {temperature_K!r}.")
+            raise InvalidInputError(f"temperature_K must be > 0 K (absolute temperature); got {temperature_K!r}.")
         outside = self._outside_domain(theta, temp)
         if outside:
             if not extrapolate:

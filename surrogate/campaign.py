@@ -64,7 +64,8 @@ class Campaign:
 
     def provenance(self) -> dict[str, Any]:
         """The campaign part of a surrogate's provenance: id, path, checksums, the campaign's own record."""
-        keep = ("created_utc", "git_commit", "config_sha256", "calibration_sha256", "versions")
+        keep = ("created_utc", "git_commit", "code_version", "config_sha256", "calibration_sha256",
+                "temperature_mode", "complete", "counts", "versions")
         return {"campaign_id": self.campaign_id, "path": str(self.path),
                 "results_sha256": dict(self.file_sha256),
                 "manifest": {k: self.manifest[k] for k in keep if k in self.manifest}}
@@ -105,8 +106,11 @@ def _parse_table(name: str, raw: bytes, columns: tuple[str, ...]) -> dict[str, N
     return {c: table[:, k] for k, c in enumerate(columns)}
 
 
-def read_campaign(directory: str | Path) -> Campaign:
+def read_campaign(directory: str | Path, *, allow_incomplete: bool = False) -> Campaign:
     """Read and verify a campaign directory.
+
+    A manifest with ``"complete": false`` (pending or failed cases) is refused unless
+    `allow_incomplete` is True.
 
     Raises
     ------
@@ -131,6 +135,9 @@ def read_campaign(directory: str | Path) -> Campaign:
     if manifest.get("schema_version") not in SUPPORTED_MANIFEST_VERSIONS:
         raise SchemaVersionError(f"{manifest_path} has schema_version {manifest.get('schema_version')!r}; "
                                  f"this package reads {list(SUPPORTED_MANIFEST_VERSIONS)}.")
+    if manifest.get("complete") is False and not allow_incomplete:
+        raise CampaignError(f"campaign {path} is incomplete (counts {manifest.get('counts')}); finish it with "
+                            "'python -m fem campaign run', or fit anyway with --allow-incomplete.")
     recorded = manifest.get("files") or {}
     checksums = {"manifest.json": sha256_bytes(manifest_raw)}
 

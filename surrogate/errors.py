@@ -33,3 +33,7 @@ class CampaignError(SurrogateError):
 
 class FitError(SurrogateError):
     """A fit cannot be made from the given data (too few points, non-positive stiffness...)."""
+
+
+class InvalidInputError(SurrogateError):
+    """An input is not a finite number, or a temperature is not above 0 K."""

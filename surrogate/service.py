@@ -168,6 +168,7 @@ def _error(status: int, kind: str, message: str) -> dict[str, Any]:
 class _Handler(BaseHTTPRequestHandler):
     server_version = "gyrobeam-surrogate"
     protocol_version = "HTTP/1.1"
+    default_request_version = "HTTP/1.0"  # answer even malformed (HTTP/0.9-looking) requests with a status line
     timeout = 30  # seconds a client may keep a connection idle
 
     service: SurrogateService  # set on the subclass made by make_server

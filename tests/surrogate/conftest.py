@@ -79,3 +79,15 @@ def quick_campaign(make_campaign) -> Path:
 @pytest.fixture
 def store_dir(tmp_path: Path) -> Path:
     return tmp_path / "store"
+
+
+@pytest.fixture(scope="module")
+def fitted_store(tmp_path_factory) -> Path:
+    """A store holding ``quick@1`` (paper form) and ``quick@2`` (polynomial) fitted to the closed form."""
+    from surrogate._cli import main
+
+    root = tmp_path_factory.mktemp("served")
+    campaign = write_campaign(root / "campaign", np.linspace(-2, 2, 9), [240.0, 300.0, 360.0], campaign_id="quick")
+    for form in ("paper", "polynomial"):
+        assert main(["fit", str(campaign), "--name", "quick", "--form", form, "--store", str(root / "store")]) == 0
+    return root / "store"
