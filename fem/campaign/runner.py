@@ -17,7 +17,7 @@ from types import SimpleNamespace
 from typing import Any, Callable
 
 from fem.campaign.config import CampaignConfig, load_config
-from fem.campaign.errors import CampaignError, StoreConflictError
+from fem.campaign.errors import CampaignError, ConfigError, StoreConflictError
 from fem.campaign.executors import Executor, SerialExecutor
 from fem.campaign.export import export_campaign
 from fem.campaign.plan import Plan, SolveSpec, make_plan, resolve_poisson_ratio
@@ -57,7 +57,7 @@ class RunSummary:
 
 
 def default_backend() -> Any:
-    """The real FEM: an object with ``solve_flexure_system``, ``youngs_modulus_Pa``, ``load_calibration``."""
+    """The real FEM: ``solve_flexure_system``, ``youngs_modulus_Pa``, ``load_calibration`` and ``check_inputs``."""
     import fem
 
     names = ("solve_flexure_system", "youngs_modulus_Pa", "load_calibration")
@@ -65,7 +65,33 @@ def default_backend() -> Any:
     if missing:
         raise CampaignError(f"The FEM in this tree does not provide {', '.join('fem.' + n for n in missing)} yet; "
                             "the campaign runner needs them.")
-    return SimpleNamespace(**{n: getattr(fem, n) for n in names})
+    return SimpleNamespace(**{n: getattr(fem, n) for n in names}, check_inputs=_check_fem_inputs)
+
+
+def _check_fem_inputs(theta_deg: float, temperature_K: float) -> None:
+    """Refuse (θ, T) the FEM would refuse, cheaply and before any solve (raises the FEM's FemInputError)."""
+    from fem.geometry import PAPER_LAYOUT
+    from fem.material import check_temperature
+
+    PAPER_LAYOUT.section(theta_deg)
+    check_temperature(temperature_K)
+
+
+def _check_grid(config: CampaignConfig, check_inputs: Callable[[float, float], None] | None) -> None:
+    """Ask the backend about every θ and T of the grid, naming the key of the first refused value."""
+    if check_inputs is None:
+        return
+    T0 = config.temperature_K[0]
+    for theta in config.theta_deg:
+        try:
+            check_inputs(theta, T0)
+        except (ValueError, TypeError) as err:
+            raise ConfigError(f"'grid.theta_deg' value {theta!r} is refused by the FEM: {err}") from None
+    for T in config.temperature_K:
+        try:
+            check_inputs(config.theta_deg[0], T)
+        except (ValueError, TypeError) as err:
+            raise ConfigError(f"'grid.temperature_K' value {T!r} is refused by the FEM: {err}") from None
 
 
 def run_campaign(config: CampaignConfig | str | Path, out_dir: str | Path, *, executor: Executor | None = None,
@@ -90,8 +116,10 @@ def run_campaign(config: CampaignConfig | str | Path, out_dir: str | Path, *, ex
         Called as ``progress(done, failed, total)`` after every stored solve.
     backend : object, optional
         Provides ``solve_flexure_system``, ``youngs_modulus_Pa`` and ``load_calibration`` with the
-        signatures of the `fem` functions of those names (default: the real FEM). Tests inject a
-        deterministic one; its functions must be picklable by name for process or Dask executors.
+        signatures of the `fem` functions of those names, and optionally ``check_inputs(theta_deg,
+        temperature_K)`` that raises ValueError for values the solver refuses (default: the real FEM).
+        Tests inject a deterministic one; its functions must be picklable by name for process or
+        Dask executors.
 
     Returns
     -------
@@ -100,7 +128,7 @@ def run_campaign(config: CampaignConfig | str | Path, out_dir: str | Path, *, ex
     Raises
     ------
     ConfigError
-        If the config is invalid (before anything is written).
+        If the config is invalid, or a grid value is refused by the backend (before anything is written).
     StoreConflictError
         If `out_dir` holds another campaign or another run is writing it.
     CampaignError
@@ -112,6 +140,7 @@ def run_campaign(config: CampaignConfig | str | Path, out_dir: str | Path, *, ex
         config = load_config(config)
     backend = default_backend() if backend is None else backend
     executor = SerialExecutor() if executor is None else executor
+    _check_grid(config, getattr(backend, "check_inputs", None))
     plan = make_plan(config, poisson_ratio=resolve_poisson_ratio(config, backend.solve_flexure_system),
                      youngs_modulus_Pa=backend.youngs_modulus_Pa)
 

@@ -54,6 +54,11 @@ class FakeResult:
                 "success": self.success, "message": self.message}
 
 
+def check_inputs(theta_deg, temperature_K):
+    if not abs(theta_deg) < 5.0:
+        raise ValueError(f"theta_deg must be in (-5, 5) deg; got {theta_deg!r}")
+
+
 def solve_flexure_system(theta_deg, temperature_K, *, mesh="default", thermal_strain=False, poisson_ratio=0.22,
                          calibration=None, displacement_m=np.arange(16) * 2e-6):
     fail = os.environ.get("CAMPAIGN_FAKE_FAIL_THETA", "")

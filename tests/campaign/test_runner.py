@@ -189,3 +189,12 @@ def test_poisson_default_comes_from_solver_signature(tmp_path, fake_backend):
     run_campaign(cfg, tmp_path / "out", backend=fake_backend)
     plan = json.loads((tmp_path / "out" / "plan.json").read_text())
     assert plan["options"]["poisson_ratio"] == 0.22  # campaign_fake_fem's documented default
+
+
+def test_grid_value_refused_by_backend_before_any_work(tmp_path, fake_backend):
+    from fem.campaign import ConfigError
+
+    cfg = write_config(tmp_path, theta="[0.0, 6.0]")
+    with pytest.raises(ConfigError, match=r"'grid.theta_deg' value 6.0 is refused by the FEM: theta_deg must be"):
+        run_campaign(cfg, tmp_path / "out", backend=fake_backend)
+    assert not (tmp_path / "out").exists()

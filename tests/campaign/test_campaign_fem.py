@@ -1,0 +1,126 @@
+"""The campaign runner on the real FEM (coarse mesh): the quick grid as in CI, E-scaling against explicit
+solves, a SIGKILL of `python -m fem campaign run` and its resume, and the Dask path through the CLI."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from campaign_helpers import check_resumed_equals_reference, kill_after_first_cases, write_config
+
+import fem
+
+ROOT = Path(__file__).resolve().parents[2]
+QUICK = ROOT / "data" / "campaigns" / "quick.toml"
+CALIBRATION = ROOT / "data" / "calibration" / "zhang2022_theta0_T300.json"
+
+pytestmark = pytest.mark.skipif(not (hasattr(fem, "solve_flexure_system") and CALIBRATION.exists()),
+                                reason="the FEM (fem.solve_flexure_system and its calibration) is not in the tree yet")
+
+
+def _cli_main():
+    """`python -m fem` in-process once the FEM's CLI registers `campaign`; else the standalone one."""
+    try:
+        from fem._cli import main
+    except ImportError:
+        from fem.campaign._cli import main
+
+        return lambda argv: main(argv[1:])
+    return main
+
+
+def _campaign_cmd() -> list[str]:
+    try:
+        import fem._cli  # noqa: F401
+    except ImportError:
+        return [sys.executable, "-m", "fem.campaign"]
+    return [sys.executable, "-m", "fem", "campaign"]
+
+
+def _stiffness(path: Path) -> dict:
+    with open(path / "stiffness.csv", newline="") as fh:
+        return {(float(r["theta_deg"]), float(r["temperature_K"])): (float(r["K_N_per_m"]), float(r["Gamma_N_per_m3"]))
+                for r in csv.DictReader(fh)}
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("quick") / "out"
+    assert _cli_main()(["campaign", "run", str(QUICK), "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def test_quick_grid_runs_and_exports(quick_run):
+    status = json.loads(subprocess.run(_campaign_cmd() + ["status", str(quick_run), "--json"], check=True,
+                                       capture_output=True, text=True).stdout)
+    assert {k: status[k] for k in ("total", "done", "failed", "pending")} == {"total": 15, "done": 15, "failed": 0,
+                                                                            "pending": 0}
+    with open(quick_run / "forces.csv", newline="") as fh:
+        assert sum(1 for _ in csv.DictReader(fh)) == 15 * 16
+    k = _stiffness(quick_run)
+    thetas, temps = sorted({t for t, _ in k}), sorted({T for _, T in k})
+    assert thetas == [-2.0, -1.0, 0.0, 1.0, 2.0] and temps == [240.0, 300.0, 360.0]
+    # Physics the grid must show: over-etching (θ > 0) thins the beams, so K and Γ fall monotonically with θ;
+    # with E-scaling, K(θ, T)/K(θ, 300 K) is exactly E(T)/E0 (rel 1e-12: two float multiplications).
+    for T in temps:
+        Ks = [k[(t, T)][0] for t in thetas]
+        Gs = [k[(t, T)][1] for t in thetas]
+        assert all(a > b for a, b in zip(Ks, Ks[1:])) and all(a > b for a, b in zip(Gs, Gs[1:]))
+        for t in thetas:
+            ratio = fem.youngs_modulus_Pa(T) / fem.youngs_modulus_Pa(300.0)
+            assert k[(t, T)][0] == pytest.approx(ratio * k[(t, 300.0)][0], rel=1e-12)
+    # The coarse mesh (16x1x2 per beam) is within 10 % of the paper's K(0, 300 K) = 340.71 N/m; the
+    # default-mesh accuracy is the FEM's own test.
+    assert k[(0.0, 300.0)][0] == pytest.approx(340.71, rel=0.10)
+    manifest = json.loads((quick_run / "manifest.json").read_text())
+    assert manifest["temperature_mode"] == "e_scaling" and manifest["complete"]
+    assert manifest["git_commit"] and manifest["versions"]["scikit-fem"]
+
+
+def test_e_scaling_matches_explicit_fem_solves(tmp_path):
+    """Rows written by E(T)/E0 scaling of the 300 K solve equal explicit FE solves at 240 and 360 K.
+
+    Without thermal strain the residual and tangent both scale with E, so Newton takes identical steps;
+    the tolerance 1e-9 leaves room for a different final iteration count, far below any physical effect
+    (the temperature effect itself is 0.3 %)."""
+    rows = {}
+    for mode in ("e_scaling", "explicit"):
+        cfg = write_config(tmp_path / mode, theta="[1.0]", temperature="[240.0, 360.0]", mode=mode, extra_model="")
+        (cfg.parent / "calibration.json").write_bytes(CALIBRATION.read_bytes())
+        out = tmp_path / f"out-{mode}"
+        assert _cli_main()(["campaign", "run", str(cfg), "--out", str(out), "--quiet"]) == 0
+        with open(out / "forces.csv", newline="") as fh:
+            rows[mode] = np.array([[float(v) for v in r.values()] for r in csv.DictReader(fh)])
+    np.testing.assert_array_equal(rows["e_scaling"][:, :3], rows["explicit"][:, :3])
+    np.testing.assert_allclose(rows["e_scaling"][:, 3], rows["explicit"][:, 3], rtol=1e-9, atol=1e-15)
+    assert not np.allclose(rows["explicit"][:16, 3], rows["explicit"][16:, 3], rtol=1e-4)  # T does matter
+
+
+def test_sigkill_of_fem_campaign_run_then_resume(tmp_path, quick_run):
+    out = tmp_path / "out"
+    cmd = _campaign_cmd() + ["run", str(QUICK), "--out", str(out), "--quiet"]
+    before = kill_after_first_cases(cmd, out, min_cases=1)
+    assert 1 <= len(before) < 15
+    subprocess.run(cmd, check=True, timeout=300, capture_output=True)
+    last = check_resumed_equals_reference(out, quick_run, before)
+    assert last["done"] == 15 and last["failed"] == 0
+
+
+def test_dask_scheduler_through_cli(tmp_path, quick_run):
+    distributed = pytest.importorskip("distributed")
+    cfg = tmp_path / "one.toml"
+    cfg.write_text(QUICK.read_text().replace("stop = 2.0, step = 1.0", "stop = -2.0, step = 1.0")
+                   .replace('"../calibration/', f'"{CALIBRATION.parent}/'))
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        out = tmp_path / "out"
+        assert _cli_main()(["campaign", "run", str(cfg), "--out", str(out), "--quiet",
+                            "--scheduler", cluster.scheduler_address]) == 0
+    k, ref = _stiffness(out), _stiffness(quick_run)
+    assert sorted(k) == [(-2.0, 240.0), (-2.0, 300.0), (-2.0, 360.0)]
+    assert all(k[c] == ref[c] for c in k)  # bit-identical to the serial run of the same case
