@@ -1,0 +1,146 @@
+"""Static pull-in of the drive comb: the conservative potential V_C(X) and its barrier (eqs. 21–22).
+
+With β = 0 the drive axis is conservative (eq. 21):
+
+    V_C(X) = ½X² + ¼γX⁴ − (c1E/c6){ln[s₊ + ln s₊] + ln[s₋ + ln s₋]} − c7E/(1 − X) − c7E/(1 + X) + C0,
+    s± = c5 ± c6X,  C0 = (2c1E/c6) ln(c5 + ln c5) + 2c7E  (so V_C(0) = 0),
+
+with the c7 signs restored to "−" (equations.md §(c)8; "+" has no barrier). The f-term is restoring,
+the tip term destabilising. The barrier peak X_p ∈ (0, 1), the root of dV_C/dX = 0, is the paper's
+pull-in boundary amplitude; the sense axis (eq. 19, DC bias only) has the same potential.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any, Iterable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.optimize import brentq
+
+from dynamics.electrostatics import sense_force, sense_force_derivative
+from dynamics.errors import NoBarrierError
+from dynamics.model import GyroscopeModel, NondimParams
+
+__all__ = ["potential", "potential_gradient", "pull_in_point", "static_pull_in", "PullInResult",
+           "pull_in_map", "PullInMap"]
+
+
+def potential(X: ArrayLike, p: NondimParams) -> NDArray[np.float64]:
+    """Non-dimensional conservative drive potential V_C(X) of eq. (22) (energy / (K x0²))."""
+    X = np.asarray(X, dtype=float)
+    c1E, c7E = p.c1 * p.E, p.c7 * p.E
+    sp, sm = p.c5 + p.c6 * X, p.c5 - p.c6 * X
+    c0 = 2.0 * c1E / p.c6 * math.log(p.c5 + math.log(p.c5)) + 2.0 * c7E
+    return (0.5 * X**2 + 0.25 * p.gamma * X**4
+            - c1E / p.c6 * (np.log(sp + np.log(sp)) + np.log(sm + np.log(sm)))
+            - c7E / (1.0 - X) - c7E / (1.0 + X) + c0)
+
+
+def potential_gradient(X: ArrayLike, p: NondimParams) -> NDArray[np.float64]:
+    """dV_C/dX = X + γX³ − F_EY(X), i.e. restoring minus electrostatic force of eq. (21)."""
+    X = np.asarray(X, dtype=float)
+    return X + p.gamma * X**3 - sense_force(X, p)
+
+
+def pull_in_point(p: NondimParams) -> float:
+    """Barrier peak X_p ∈ (0, 1) of V_C (non-dimensional pull-in boundary amplitude).
+
+    Raises
+    ------
+    NoBarrierError
+        If X = 0 is not a stable equilibrium (the electrostatic stiffness exceeds the mechanical one),
+        so no potential well exists.
+    """
+    stiffness0 = 1.0 - float(sense_force_derivative(0.0, p))
+    if not stiffness0 > 0.0:
+        raise NoBarrierError(f"X = 0 is unstable (net stiffness {stiffness0:.4g} <= 0): E={p.E:.4g} is "
+                             "beyond static pull-in; lower the DC voltage.")
+    # dV/dX > 0 just right of 0 and → −∞ as X → 1; bracket the first sign change on a grid that is
+    # dense near X = 1 (the barrier sits within ~1 % of the stops for the paper's parameters).
+    gap = np.geomspace(1.0 - 1e-4, 1e-12, 4000)
+    grid = 1.0 - gap
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        grad = potential_gradient(grid, p)
+    neg = np.flatnonzero(~(grad > 0.0))
+    if neg.size == 0 or neg[0] == 0:
+        raise NoBarrierError(f"no barrier found for dV_C/dX in (0, 1) at E={p.E:.4g}.")
+    k = neg[0]
+    return float(brentq(lambda x: float(potential_gradient(x, p)), grid[k - 1], grid[k],
+                        xtol=1e-15, rtol=4 * np.finfo(float).eps))
+
+
+@dataclass(frozen=True)
+class PullInResult:
+    """Static pull-in of one operating point.
+
+    ``X_p`` barrier peak (non-dim, x/x0); ``A_p_m`` = X_p·x0 in metres; ``barrier`` = V_C(X_p)
+    (non-dim, energy/(K x0²)); ``barrier_J`` = K x0² · barrier in joules.
+    """
+
+    X_p: float
+    A_p_m: float
+    barrier: float
+    barrier_J: float
+    theta_deg: float
+    stiffness_theta_deg: float
+    vd_V: float
+    temperature_K: float
+    K_N_per_m: float
+    Gamma_N_per_m3: float
+    stiffness_ref: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def static_pull_in(model: GyroscopeModel) -> PullInResult:
+    """Barrier peak and height of V_C for `model` (its V_A is irrelevant: β = 0 in eq. 21)."""
+    p = model.nondim
+    X_p = pull_in_point(p)
+    barrier = float(potential(X_p, p))
+    K = model.K_N_per_m
+    return PullInResult(X_p=X_p, A_p_m=X_p * p.x0_m, barrier=barrier, barrier_J=barrier * K * p.x0_m**2,
+                        theta_deg=model.theta_deg, stiffness_theta_deg=model.stiffness_theta_deg,
+                        vd_V=model.vd_V, temperature_K=model.temperature_K, K_N_per_m=K,
+                        Gamma_N_per_m3=model.Gamma_N_per_m3, stiffness_ref=model.stiffness_ref)
+
+
+@dataclass(frozen=True)
+class PullInMap:
+    """X_p and barrier on a (θ, V_D) grid: arrays of shape (len(theta_deg), len(vd_V))."""
+
+    theta_deg: NDArray[np.float64]
+    vd_V: NDArray[np.float64]
+    X_p: NDArray[np.float64]
+    A_p_m: NDArray[np.float64]
+    barrier: NDArray[np.float64]
+    frozen_stiffness: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in asdict(self).items()}
+
+
+def pull_in_map(model: GyroscopeModel, theta_deg: Iterable[float], vd_V: Iterable[float], *,
+                freeze_stiffness_at_deg: float | None = None) -> PullInMap:
+    """Static pull-in over a grid of θ [deg] and V_D [V], other conditions taken from `model`.
+
+    With `freeze_stiffness_at_deg` set (e.g. 0), K and Γ stay at that angle while the comb geometry
+    follows θ: the paper's "ignoring the inclination effect on the stiffness" (Sec. 2.4).
+    """
+    thetas = np.asarray(list(theta_deg), dtype=float)
+    vds = np.asarray(list(vd_V), dtype=float)
+    xp = np.empty((thetas.size, vds.size))
+    bar = np.empty_like(xp)
+    for i, th in enumerate(thetas):
+        for j, vd in enumerate(vds):
+            m = model.with_operating_point(theta_deg=th, vd_V=vd,
+                                           stiffness_theta_deg=(th if freeze_stiffness_at_deg is None
+                                                                else freeze_stiffness_at_deg))
+            r = static_pull_in(m)
+            xp[i, j], bar[i, j] = r.X_p, r.barrier
+    return PullInMap(theta_deg=thetas, vd_V=vds, X_p=xp, A_p_m=xp * model.nondim.x0_m, barrier=bar,
+                     frozen_stiffness=freeze_stiffness_at_deg is not None)
+
