@@ -11,8 +11,9 @@ Two model forms (see :mod:`surrogate.forms`):
     invariants (value at θ = 0, T = 300 K; relative T slope; c_k/c0) are reported beside it.
 ``polynomial`` → ``standardized-polynomial``
     A general scikit-learn model, StandardScaler → PolynomialFeatures(degree) → LinearRegression on
-    (θ, T), one per output, with the total degree chosen by cross-validation grouped by θ (whole θ
-    columns are held out, so the score measures interpolation between angles). Stored as plain numbers.
+    (θ, T), one per output, with the total degree chosen by cross-validation that holds out whole θ
+    columns and whole T rows (the score measures interpolation between grid angles and temperatures);
+    powers of an input that its distinct values cannot determine are dropped. Stored as plain numbers.
 
 Both forms minimise *relative* residuals (weights 1/y²): the acceptance tolerances are relative, and K
 varies by a factor ≈ 3 over the θ range. scikit-learn and scipy are imported only here, never at load.
@@ -117,23 +118,32 @@ def _fit_paper_model(theta: NDArray[np.float64], temp: NDArray[np.float64],
 
 
 # --------------------------------------------------------------------------- general polynomial form
-def _polynomial_pipeline(degree: int):  # type: ignore[no-untyped-def]
+def _sklearn_polynomial(x: NDArray[np.float64], y: NDArray[np.float64], degree: int):  # type: ignore[no-untyped-def]
+    """Fit StandardScaler → PolynomialFeatures(degree) → (identifiable columns) → LinearRegression with
+    weights 1/y²; return the fitted (scaler, features, column mask, regression).
+
+    Columns whose power of one input reaches that input's number of distinct training values are
+    dropped: they are not determined by the data (e.g. T² … T⁶ from three temperatures) and would make
+    the model arbitrary between grid temperatures.
+    """
     from sklearn.linear_model import LinearRegression
-    from sklearn.pipeline import make_pipeline
     from sklearn.preprocessing import PolynomialFeatures, StandardScaler
 
-    return make_pipeline(StandardScaler(), PolynomialFeatures(degree=degree, include_bias=False),
-                         LinearRegression())
+    scaler = StandardScaler().fit(x)
+    z = scaler.transform(x)
+    features = PolynomialFeatures(degree=degree, include_bias=False).fit(z)
+    distinct = np.array([len(np.unique(x[:, j])) for j in range(x.shape[1])])
+    mask = np.all(features.powers_ < distinct, axis=1)
+    regression = LinearRegression().fit(features.transform(z)[:, mask], y, sample_weight=1.0 / y ** 2)
+    return scaler, features, mask, regression
 
 
 def fit_standardized(x: NDArray[np.float64], y: NDArray[np.float64], degree: int) -> dict[str, Any]:
-    """Fit StandardScaler → PolynomialFeatures(degree) → LinearRegression with weights 1/y² and return
-    its plain numbers ``x_mean, x_scale, powers, coef, intercept, degree``."""
-    pipeline = _polynomial_pipeline(degree)
-    pipeline.fit(x, y, linearregression__sample_weight=1.0 / y ** 2)
-    scaler, features, regression = (pipeline[i] for i in range(3))
+    """Fit the scikit-learn polynomial model of total `degree` and return its plain numbers
+    ``degree, x_mean, x_scale, powers, coef, intercept`` (see :func:`_sklearn_polynomial`)."""
+    scaler, features, mask, regression = _sklearn_polynomial(x, y, degree)
     return {"degree": degree, "x_mean": scaler.mean_.tolist(), "x_scale": scaler.scale_.tolist(),
-            "powers": features.powers_.tolist(), "coef": regression.coef_.tolist(),
+            "powers": features.powers_[mask].tolist(), "coef": regression.coef_.tolist(),
             "intercept": float(regression.intercept_)}
 
 
@@ -148,13 +158,22 @@ def _fit_polynomial_model(theta: NDArray[np.float64], temp: NDArray[np.float64],
 
 
 # --------------------------------------------------------------------------- cross-validation, metrics
-def _theta_folds(theta: NDArray[np.float64]) -> list[tuple[NDArray[np.intp], NDArray[np.intp]]]:
-    """Grouped K-fold over θ: unique angles dealt round-robin into ≤ CV_FOLDS folds (deterministic)."""
-    angles = np.unique(theta)
-    n_folds = min(CV_FOLDS, len(angles))
-    fold_of_angle = {angle: k % n_folds for k, angle in enumerate(angles)}
-    fold = np.array([fold_of_angle[t] for t in theta])
+def _grouped_folds(groups: NDArray[np.float64]) -> list[tuple[NDArray[np.intp], NDArray[np.intp]]]:
+    """Grouped K-fold: distinct values of `groups` dealt round-robin into ≤ CV_FOLDS folds (deterministic)."""
+    values = np.unique(groups)
+    n_folds = min(CV_FOLDS, len(values))
+    fold_of_value = {v: k % n_folds for k, v in enumerate(values)}
+    fold = np.array([fold_of_value[g] for g in groups])
     return [(np.flatnonzero(fold != k), np.flatnonzero(fold == k)) for k in range(n_folds)]
+
+
+def _cv_folds(theta: NDArray[np.float64], temp: NDArray[np.float64]) -> list[tuple[NDArray[np.intp], NDArray[np.intp]]]:
+    """Folds holding out whole θ columns, then (with ≥ 3 temperatures) whole T rows: the score measures
+    interpolation between angles *and* between temperatures."""
+    folds = _grouped_folds(theta)
+    if len(np.unique(temp)) >= 3:
+        folds += _grouped_folds(temp)
+    return folds
 
 
 def _relative_errors(model: dict[str, Any], theta: NDArray[np.float64], temp: NDArray[np.float64],
@@ -165,14 +184,15 @@ def _relative_errors(model: dict[str, Any], theta: NDArray[np.float64], temp: ND
 
 def _cross_validate(fit_model: Callable[..., dict[str, Any]], theta: NDArray[np.float64],
                     temp: NDArray[np.float64], targets: dict[str, NDArray[np.float64]]) -> dict[str, NDArray[np.float64]]:
-    """Held-out relative errors of every point, each predicted by a model fitted without its θ column."""
-    errors = {o: np.empty_like(theta) for o in OUTPUTS}
-    for train, test in _theta_folds(theta):
+    """Held-out relative errors: every point predicted once without its θ column and (with ≥ 3
+    temperatures) once without its T row; the two sets are concatenated."""
+    errors: dict[str, list[NDArray[np.float64]]] = {o: [] for o in OUTPUTS}
+    for train, test in _cv_folds(theta, temp):
         model = fit_model(theta[train], temp[train], {o: v[train] for o, v in targets.items()})
         held_out = _relative_errors(model, theta[test], temp[test], {o: v[test] for o, v in targets.items()})
         for o in OUTPUTS:
-            errors[o][test] = held_out[o]
-    return errors
+            errors[o].append(held_out[o])
+    return {o: np.concatenate(v) for o, v in errors.items()}
 
 
 def _summary(errors: NDArray[np.float64]) -> dict[str, float]:
@@ -235,8 +255,11 @@ def fit_campaign(campaign: Campaign, form: str = "paper") -> FitResult:
     train = _relative_errors(model, theta, temp, targets)
     for o in OUTPUTS:
         metrics[o] = {"train": _summary(train[o]), "cv": _summary(cv[o])}
-    metrics["cv_scheme"] = (f"grouped {len(_theta_folds(theta))}-fold over theta (whole angle columns held out, "
-                            "angles dealt round-robin)")
+    n_theta_folds = len(_grouped_folds(theta))
+    metrics["cv_scheme"] = (f"grouped {n_theta_folds}-fold over theta_deg (whole angle columns held out)"
+                            + (f" plus grouped {len(_cv_folds(theta, temp)) - n_theta_folds}-fold over temperature_K "
+                               "(whole temperature rows held out)" if n_temp >= 3 else "")
+                            + "; values dealt round-robin into folds")
     domain = {"theta_deg": [float(theta.min()), float(theta.max())],
               "temperature_K": [float(temp.min()), float(temp.max())]}
     return FitResult(model=model, domain=domain, metrics=metrics, fit=fit_info)

@@ -91,3 +91,9 @@ def fitted_store(tmp_path_factory) -> Path:
     for form in ("paper", "polynomial"):
         assert main(["fit", str(campaign), "--name", "quick", "--form", form, "--store", str(root / "store")]) == 0
     return root / "store"
+
+
+@pytest.fixture
+def closed_form() -> Callable[..., tuple[np.ndarray, np.ndarray]]:
+    """The synthetic closed form ``closed_form(theta_deg, temperature_K, exact=False) -> (K, Γ)``."""
+    return synthetic_stiffness

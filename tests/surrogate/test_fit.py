@@ -42,9 +42,15 @@ def test_paper_form_on_the_tan_closed_form_is_close_to_beam_theory(quick_campaig
     assert result.domain == {"theta_deg": [-2.0, 2.0], "temperature_K": [240.0, 360.0]}
 
 
-def test_general_polynomial_is_cross_validated_and_evaluates_like_sklearn(quick_campaign):
+def test_general_polynomial_is_cross_validated_and_evaluates_like_sklearn(quick_campaign, closed_form):
     campaign = read_campaign(quick_campaign)
     result = fit_campaign(campaign, "polynomial")
+    # Between grid angles *and* grid temperatures (270 K, 330 K are not in the 240/300/360 K campaign).
+    theta, temp = np.meshgrid(np.linspace(-2, 2, 23), [255.0, 270.0, 330.0], indexing="ij")
+    K, gamma = closed_form(theta, temp)
+    predicted = evaluate_model(result.model, theta, temp)
+    np.testing.assert_allclose(predicted[0], K, rtol=1e-4)
+    np.testing.assert_allclose(predicted[1], gamma, rtol=1e-4)
     degrees = result.fit["chosen_degree"]
     # K has θ⁰…θ³ structure at least: a degree below 3 must lose in cross-validation.
     assert degrees["K_N_per_m"] >= 3
@@ -53,16 +59,18 @@ def test_general_polynomial_is_cross_validated_and_evaluates_like_sklearn(quick_
         assert cv[str(degrees[output])]["rms_rel_err"] == min(v["rms_rel_err"] for v in cv.values())
         assert result.metrics[output]["cv"]["max_rel_err"] < 1e-3
     # numpy evaluation of the stored numbers == sklearn's pipeline.predict (the same fitted pipeline).
-    from surrogate.fit import _polynomial_pipeline
+    from surrogate.fit import _sklearn_polynomial
 
     x = np.column_stack([campaign.stiffness["theta_deg"], campaign.stiffness["temperature_K"]])
     y = campaign.stiffness["K_N_per_m"]
-    pipeline = _polynomial_pipeline(4).fit(x, y, linearregression__sample_weight=1 / y ** 2)
+    scaler, features, mask, regression = _sklearn_polynomial(x, y, 4)
     term = fit_standardized(x, y, 4)
+    # Three temperatures determine at most T²: no stored term may have a higher power of T.
+    assert max(p[1] for p in term["powers"]) == 2
     rng = np.random.default_rng(0)
     probe = np.column_stack([rng.uniform(-2, 2, 50), rng.uniform(240, 360, 50)])
-    np.testing.assert_allclose(evaluate_standardized(term, probe[:, 0], probe[:, 1]), pipeline.predict(probe),
-                               rtol=1e-12)
+    expected = regression.predict(features.transform(scaler.transform(probe))[:, mask])
+    np.testing.assert_allclose(evaluate_standardized(term, probe[:, 0], probe[:, 1]), expected, rtol=1e-12)
     K, _ = evaluate_model(result.model, np.array([[0.0]]), np.array([[300.0]]))
     assert K.shape == (1, 1)
 
