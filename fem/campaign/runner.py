@@ -165,47 +165,40 @@ def run_campaign(config: CampaignConfig | str | Path, out_dir: str | Path, *, ex
         jobs = [_job(plan, solve) for solve, _ in todo]
         fn = functools.partial(solve_job, solve_fn=backend.solve_flexure_system,
                                load_calibration_fn=backend.load_calibration)
+        plan_keys = {c.key for c in plan.cases}
         written = newly_failed = 0
-        n_failed = len({c.key for c in plan.cases} & failed - done)
         if progress is not None:
-            progress(skipped, n_failed, n_total)
+            progress(skipped, len(plan_keys & (failed - done)), n_total)
         for index, outcome in executor.run_unordered(fn, jobs):
             solve, wanted = todo[index]
             for case in wanted:
-                was_failed = case.key in failed
                 if outcome["ok"]:
                     store.write_case(case.key, case.identity, _scaled(outcome["result"], case),
                                      _provenance(outcome, solve, case, git))
                     written += 1
                     done.add(case.key)
-                    if was_failed:
-                        failed.discard(case.key)
-                        n_failed -= 1
+                    failed.discard(case.key)
                 else:
                     store.write_failure(case.key, case.identity, _failure(outcome, solve, case))
                     newly_failed += 1
-                    if not was_failed:
-                        failed.add(case.key)
-                        n_failed += 1
+                    failed.add(case.key)
             if progress is not None:
-                progress(len(done & {c.key for c in plan.cases}), n_failed, n_total)
+                progress(len(plan_keys & done), len(plan_keys & (failed - done)), n_total)
 
-        n_done = sum(1 for c in plan.cases if c.key in done)
-        n_failed = sum(1 for c in plan.cases if c.key in failed and c.key not in done)
+        n_done = len(plan_keys & done)
+        n_failed = len(plan_keys & (failed - done))
+        exported = export and n_done == n_total
         summary = RunSummary(out_dir=str(store.root), total=n_total, done=n_done, failed=n_failed,
                              pending=n_total - n_done - n_failed, skipped_done=skipped, written=written,
                              newly_failed=newly_failed, solves=len(jobs), wall_s=time.monotonic() - started,
-                             exported=False)
-        exported = False
-        if export and summary.complete:
-            export_campaign(store.root)
-            exported = True
-        summary = RunSummary(**{**asdict(summary), "exported": exported, "wall_s": time.monotonic() - started})
+                             exported=exported)
         write_json_atomic(store.runs_dir / f"{started_utc.replace(':', '')}-{os.getpid()}.json", {
             "schema": "gyrobeam/campaign-run", "schema_version": 1, "started_utc": started_utc,
             "finished_utc": utc_now(), "git": git, "versions": package_versions(), **executor.describe(),
             "retry_failed": retry_failed, **summary.to_dict(),
         })
+        if exported:  # after the run log, so the manifest lists this run too
+            export_campaign(store.root)
         log.info("campaign %s: %d/%d done, %d failed, %d written this run in %.1f s", config.campaign_id,
                  summary.done, n_total, summary.failed, written, summary.wall_s)
         return summary

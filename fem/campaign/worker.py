@@ -42,6 +42,8 @@ def solve_job(job: dict, *, solve_fn: Callable[..., Any], load_calibration_fn: C
                           thermal_strain=opts["thermal_strain"], poisson_ratio=opts["poisson_ratio"],
                           calibration=calibration, displacement_m=np.asarray(opts["displacement_m"], dtype=float))
         fields = result_fields(result)
+        if not np.allclose(fields["displacement_m"], opts["displacement_m"], rtol=1e-12, atol=0.0):
+            raise ValueError("solver returned displacements other than the ones imposed")
         if not fields["success"]:
             return {"ok": False, "error_type": "SolveNotConverged", "error": fields["message"] or "success=False",
                     "wall_s": time.perf_counter() - started, **where}
