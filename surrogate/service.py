@@ -221,9 +221,12 @@ def make_server(store: SurrogateStore, host: str = "127.0.0.1", port: int = 0) -
     """A threading HTTP server answering the API over `store`; port 0 picks a free port
     (``server.server_address`` tells which). Call ``serve_forever()`` to run it."""
     handler = type("SurrogateHandler", (_Handler,), {"service": SurrogateService(store)})
-    server = ThreadingHTTPServer((host, port), handler)
-    server.daemon_threads = True
-    return server
+    return _Server((host, port), handler)
+
+
+class _Server(ThreadingHTTPServer):
+    daemon_threads = True
+    request_queue_size = 128  # listen backlog: bursts of concurrent clients are queued, not dropped
 
 
 _POINT_PARAMS = [
