@@ -121,12 +121,13 @@ def _eval(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from surrogate.compare import coefficient_rows, compare_surrogates
+    from surrogate.compare import coefficient_rows, compare_surrogates, invariant_rows
 
     surrogate = load(args.ref, store=args.store)
     reference = load(args.against, store=args.store)
     result = compare_surrogates(surrogate, reference, extrapolate=args.extrapolate)
-    payload = {**result.to_dict(), "coefficients": coefficient_rows(surrogate, reference)}
+    payload = {**result.to_dict(), "coefficients": coefficient_rows(surrogate, reference),
+               "invariants": invariant_rows(surrogate, reference)}
     if args.plot is not None:
         payload["figures"] = [str(p) for p in _plots(args, surrogate, reference)]
     if args.json:
@@ -141,6 +142,10 @@ def _compare(args: argparse.Namespace) -> int:
         print(f"  {'output':<15}{'coef':<9}{result.surrogate:>18}{result.against:>18}{'rel diff':>11}")
         for row in payload["coefficients"]:
             print(f"  {row['output']:<15}{row['coefficient']:<9}{row['surrogate']:>18.8g}{row['against']:>18.8g}"
+                  f"{row['rel_diff']:>+11.2%}")
+        print("  gauge-free invariants:")
+        for row in payload["invariants"]:
+            print(f"  {row['output']:<15}{row['invariant']:<24}{row['surrogate']:>14.6g}{row['against']:>14.6g}"
                   f"{row['rel_diff']:>+11.2%}")
     for path in payload.get("figures", []):
         print(path)

@@ -112,3 +112,23 @@ def coefficient_rows(surrogate: StiffnessSurrogate, reference: StiffnessSurrogat
             rows.append({"output": output, "coefficient": name, "surrogate": x, "against": y,
                          "rel_diff": (x - y) / y if y else None})
     return rows
+
+
+def invariant_rows(surrogate: StiffnessSurrogate, reference: StiffnessSurrogate) -> list[dict[str, Any]]:
+    """Gauge-free paper-form numbers side by side (empty unless both are separable): value at θ = 0,
+    T = 300 K [N/m or N/m³], relative T slope [1/K], and c_k/c0 [deg⁻ᵏ]."""
+    from surrogate.fit import separable_invariants
+
+    ours, theirs = separable_coefficients(surrogate), separable_coefficients(reference)
+    if ours is None or theirs is None:
+        return []
+    rows = []
+    for output in ("K_N_per_m", "Gamma_N_per_m3"):
+        a, b = separable_invariants(ours[output]), separable_invariants(theirs[output])
+        pairs = [("value_at_theta0_T300", a["value_at_theta0_T300"], b["value_at_theta0_T300"]),
+                 ("relative_T_slope_per_K", a["relative_T_slope_per_K"], b["relative_T_slope_per_K"])]
+        pairs += [(f"c{k + 1}/c0_per_deg{k + 1}", x, y) for k, (x, y) in
+                  enumerate(zip(a["theta_coef_over_c0_low_first"], b["theta_coef_over_c0_low_first"]))]
+        rows += [{"output": output, "invariant": n, "surrogate": x, "against": y, "rel_diff": (x - y) / y}
+                 for n, x, y in pairs]
+    return rows

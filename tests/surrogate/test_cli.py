@@ -49,6 +49,10 @@ def test_fit_list_show_eval_compare(quick_campaign, store_dir, tmp_path, capsys)
     # The synthetic beam is not the paper's beam: K(0, 300 K) differs by 379/340.7 - 1 = 11 %.
     assert 0.05 < compared["K_max_rel_err"] < 0.5
     assert {r["coefficient"] for r in compared["coefficients"]} == {"a", "b_per_K", "c3", "c2", "c1", "c0"}
+    slopes = [r for r in compared["invariants"] if r["invariant"] == "relative_T_slope_per_K"]
+    # The closed form scales with E(T): slope -5e-5 /K; published eq. 16: -0.014240/235.08 = -6.06e-5 /K.
+    assert [r["surrogate"] for r in slopes] == pytest.approx([-5e-5, -5e-5], rel=1e-3)
+    assert slopes[0]["against"] == pytest.approx(-6.06e-5, rel=1e-3)
     assert len(compared["figures"]) == 2 and all((plots / p.split("/")[-1]).stat().st_size > 10_000
                                                  for p in compared["figures"])
     assert main(["compare", "quick-fem@1", *store]) == 0
