@@ -29,6 +29,7 @@ The state vector is z = (p1, q1, p2, q2); steady states solve S(z, σ) = Ω z' =
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from dataclasses import dataclass
 from typing import Any
 
@@ -80,10 +81,25 @@ def _f_exact_derivatives(params: Any, X: Array, order: int) -> list[Array]:
     return out
 
 
+def _horner(coef: tuple[float, ...], X: Array) -> Array:
+    out = np.full_like(X, coef[-1])
+    for a in coef[-2::-1]:
+        out = out * X + a
+    return out
+
+
+@lru_cache(maxsize=64)
+def _taylor_derivative_coefficients(b: tuple[float, ...], order: int) -> tuple[tuple[float, ...], ...]:
+    coefs = [tuple(float(v) for v in b)]
+    for _ in range(order):
+        c = coefs[-1]
+        coefs.append(tuple(k * c[k] for k in range(1, len(c))) or (0.0,))
+    return tuple(coefs)
+
+
 def _f_taylor_derivatives(params: Any, X: Array, order: int) -> list[Array]:
     """Sextic Taylor polynomial b0 + … + b6 X⁶ of f (eq. 23) and its X-derivatives 0..order."""
-    poly = np.polynomial.Polynomial(np.asarray(params.b, dtype=float))
-    return [poly.deriv(k)(X) if k else poly(X) for k in range(order + 1)]
+    return [_horner(c, X) for c in _taylor_derivative_coefficients(tuple(params.b), order)]
 
 
 def comb_force_derivatives(params: Any, X: ArrayLike, cos_phase: ArrayLike, beta: float, *,
@@ -270,27 +286,59 @@ class SlowFlow:
         if int(self.n_nodes) < 16:
             raise ValueError(f"n_nodes must be an int >= 16; got {self.n_nodes!r}.")
 
-    # -- core one-oscillator averages --------------------------------------------------------------
-    def _grid(self, amplitude: float) -> tuple[Array, Array]:
-        n = _nodes_for(amplitude, int(self.n_nodes))
-        psi = 2.0 * np.pi * np.arange(n) / n
-        return np.cos(psi), np.sin(psi)
+    # -- averages for k independent oscillators at once ----------------------------------------------
+    def _averages(self, P: Array, Q: Array, sigma: Array, beta: Array, order: int) -> list[Array]:
+        """S = (−⟨R s⟩, ⟨R c⟩) and its (p, q, σ)-derivatives for oscillators (P, Q) of shape (..., k).
 
-    def _oscillator(self, p: Array, q: Array, sigma: Array, beta: float, order: int,
-                    c: Array, s: Array) -> list[Array]:
-        """Pointwise parts of R on the node grid; shapes (..., n)."""
-        P, Q = p[..., None], q[..., None]
-        X = P * c + Q * s
-        F = comb_force_derivatives(self.params, X, c, beta, force_model=self.force_model, order=order)
-        sig = sigma[..., None]
-        g = self.params.gamma
-        out = [F[0] + sig * X - g * X**3]             # restoring part (no damping)
+        R = F(X) − γX³ + σX − ξX' with X = p c + q s. The pointwise quadrature covers F − γX³; the
+        σX and damping parts average in closed form: σ(−q, p)/2 and −ξΩ(p, q)/2, Ω = √(1 + σ).
+        `sigma` has shape (..., 1). Returns arrays of shapes (..., k, 2), (..., k, 2, 3),
+        (..., k, 2, 3, 3), (..., k, 2, 3, 3, 3).
+        """
+        amp = float(np.max(np.hypot(P, Q), initial=0.0))
+        n = _nodes_for(amp, int(self.n_nodes))
+        c, s, W = _quadrature_weights(n, order)
+        X = P[..., None] * c + Q[..., None] * s                     # (..., k, n)
+        F = comb_force_derivatives(self.params, X, c, beta[:, None], force_model=self.force_model,
+                                   order=order)
+        g, xi = self.params.gamma, self.params.xi
+        R = [F[0] - g * X**3]
         if order >= 1:
-            out.append(F[1] + sig - 3 * g * X**2)    # dR/dX
+            R.append(F[1] - 3 * g * X**2)
         if order >= 2:
-            out.append(F[2] - 6 * g * X)             # d²R/dX²
+            R.append(F[2] - 6 * g * X)
         if order >= 3:
-            out.append(F[3] - 6 * g)
+            R.append(F[3] - 6 * g)
+        Om = np.sqrt(1.0 + sigma)                                    # (..., 1)
+        pq = np.stack([P, Q], axis=-1)                                # (..., k, 2)
+        rot = np.stack([-Q, P], axis=-1) / 2.0                        # ⟨X w_i⟩
+        S = R[0] @ W[0] + sigma[..., None] * rot - (xi * Om / 2.0)[..., None] * pq
+        out = [S]
+        if order == 0:
+            return out
+        lead = P.shape
+        J = np.empty(lead + (2, 3))
+        J[..., :2] = ((R[1] @ W[1]).reshape(lead + (2, 2)) + sigma[..., None, None] * _ROT
+                      - (xi * Om / 2.0)[..., None, None] * np.eye(2))
+        J[..., 2] = rot - (xi / (4.0 * Om))[..., None] * pq
+        out.append(J)
+        if order >= 2:
+            H = np.zeros(lead + (2, 3, 3))
+            H[..., :2, :2] = (R[2] @ W[2]).reshape(lead + (2, 2, 2))
+            mixed = _ROT - (xi / (4.0 * Om))[..., None, None] * np.eye(2)
+            H[..., :2, 2] = mixed
+            H[..., 2, :2] = mixed
+            H[..., 2, 2] = (xi / (8.0 * Om**3))[..., None] * pq
+            out.append(H)
+        if order >= 3:
+            T = np.zeros(lead + (2, 3, 3, 3))
+            T[..., :2, :2, :2] = (R[3] @ W[3]).reshape(lead + (2, 2, 2, 2))
+            d = (xi / (8.0 * Om**3))[..., None, None] * np.eye(2)
+            T[..., :2, 2, 2] = d
+            T[..., 2, :2, 2] = d
+            T[..., 2, 2, :2] = d
+            T[..., 2, 2, 2] = (-3.0 * xi / (16.0 * Om**5))[..., None] * pq
+            out.append(T)
         return out
 
     # -- public evaluations ------------------------------------------------------------------------
@@ -304,12 +352,13 @@ class SlowFlow:
         Returns ``[S (...,2), dS/dy (...,2,3), d²S/dy² (...,2,3,3), d³S/dy³ (...,2,3,3,3)]`` up to
         `order` (≤ 3). All are exact quadratures of pointwise force derivatives.
         """
+        if order not in (0, 1, 2, 3):
+            raise ValueError(f"order must be 0, 1, 2 or 3; got {order!r}.")
         pq = np.asarray(pq, dtype=float)
         sigma = np.broadcast_to(np.asarray(sigma, dtype=float), pq.shape[:-1])
-        p, q = pq[..., 0], pq[..., 1]
-        c, s = self._grid(float(np.max(np.hypot(p, q), initial=0.0)))
-        parts = self._oscillator(p, q, sigma, self.params.beta, order, c, s)
-        return _average(parts, p, q, sigma, c, s, self.params.xi, order)
+        out = self._averages(pq[..., 0:1], pq[..., 1:2], sigma[..., None],
+                             np.array([self.params.beta]), order)
+        return [np.take(o, 0, axis=pq.ndim - 1) for o in out]
 
     def residual(self, z: ArrayLike, sigma: ArrayLike) -> Array:
         """S(z, σ) = Ω z' for z = (p1, q1, p2, q2), shape (..., 4)."""
@@ -320,91 +369,46 @@ class SlowFlow:
         return self.residual(z, sigma) / np.sqrt(1.0 + np.asarray(sigma, dtype=float))[..., None]
 
     def derivatives(self, z: ArrayLike, sigma: ArrayLike, order: int = 1) -> list[Array]:
-        """Full residual S (...,4) and, if order ≥ 1, its Jacobian dS/d(z, σ) (...,4,5)."""
+        """Full residual S (...,4) and, if order ≥ 1, its Jacobian dS/d(z, σ) (...,4,5).
+
+        The sense pair feels the drive through the Coriolis term −GX' = GΩ(p1 s − q1 c), which
+        averages to −GΩ(p1, q1)/2.
+        """
+        if order not in (0, 1):
+            raise ValueError(f"order must be 0 or 1; got {order!r}.")
         z = np.asarray(z, dtype=float)
         sigma = np.broadcast_to(np.asarray(sigma, dtype=float), z.shape[:-1])
-        d = self.drive_derivatives(z[..., :2], sigma, order=min(order, 1))
-        p2, q2 = z[..., 2], z[..., 3]
-        amp = float(np.max(np.hypot(p2, q2), initial=0.0))
-        c, s = self._grid(amp)
-        parts = self._oscillator(p2, q2, sigma, 0.0, min(order, 1), c, s)
-        sense = _average(parts, p2, q2, sigma, c, s, self.params.xi, min(order, 1))
-        # Coriolis coupling −G X' = −G Ω (−p1 sin + q1 cos): contributes −(1/1)⟨·sin⟩, ⟨·cos⟩ averages
+        P, Q = z[..., 0::2], z[..., 1::2]                               # (..., 2): drive, sense
+        out = self._averages(P, Q, sigma[..., None], np.array([self.params.beta, 0.0]), order)
         G = self.params.G
         Om = np.sqrt(1.0 + sigma)
-        p1, q1 = z[..., 0], z[..., 1]
-        S = np.concatenate([d[0], sense[0]], axis=-1)
-        S[..., 2] += -G * Om * p1 / 2.0          # −⟨(−GΩ(−p1 s + q1 c)) s⟩ = −GΩ p1/2
-        S[..., 3] += -G * Om * q1 / 2.0          # ⟨(−GΩ(−p1 s + q1 c)) c⟩ = −GΩ q1/2
-        out = [S]
-        if order >= 1:
+        S = out[0].reshape(z.shape).copy()
+        S[..., 2:] -= (G * Om / 2.0)[..., None] * z[..., :2]
+        res = [S]
+        if order == 1:
+            D = out[1]
             J = np.zeros(z.shape[:-1] + (4, 5))
-            J[..., :2, :2] = d[1][..., :, :2]
-            J[..., :2, 4] = d[1][..., :, 2]
-            J[..., 2:, 2:4] = sense[1][..., :, :2]
-            J[..., 2:, 4] = sense[1][..., :, 2]
-            J[..., 2, 0] += -G * Om / 2.0
-            J[..., 3, 1] += -G * Om / 2.0
-            J[..., 2, 4] += -G * p1 / (4.0 * Om)
-            J[..., 3, 4] += -G * q1 / (4.0 * Om)
-            out.append(J)
-        return out
+            J[..., :2, :2] = D[..., 0, :, :2]
+            J[..., :2, 4] = D[..., 0, :, 2]
+            J[..., 2:, 2:4] = D[..., 1, :, :2]
+            J[..., 2:, 4] = D[..., 1, :, 2] - (G / (4.0 * Om))[..., None] * z[..., :2]
+            J[..., 2, 0] = -G * Om / 2.0
+            J[..., 3, 1] = -G * Om / 2.0
+            res.append(J)
+        return res
 
 
-def _average(parts: list[Array], p: Array, q: Array, sigma: Array, c: Array, s: Array, xi: float,
-             order: int) -> list[Array]:
-    """Averages S = (−⟨R s⟩, ⟨R c⟩) and derivatives in (p, q, σ) for R = R0(X) − ξ X'.
+_ROT = np.array([[0.0, -0.5], [0.5, 0.0]])   # ⟨w_i e_j⟩ with w = (−sin, cos), e = (cos, sin)
 
-    X = p c + q s is linear in (p, q); the damping part −ξX' = ξΩ(p s − q c) averages to
-    (−ξΩ p/2, −ξΩ q/2) with Ω = √(1 + σ), added analytically.
-    """
-    Om = np.sqrt(1.0 + sigma)
-    w = np.stack([-s, c])                        # (2, n) weights: S_i = ⟨R w_i⟩
-    e = np.stack([c, s])                         # dX/d(p, q)
-    mean = lambda a: a.mean(axis=-1)             # noqa: E731
-    X = p[..., None] * c + q[..., None] * s
-    S = np.stack([mean(parts[0] * w[0]), mean(parts[0] * w[1])], axis=-1)
-    S[..., 0] -= xi * Om * p / 2.0
-    S[..., 1] -= xi * Om * q / 2.0
-    out = [S]
-    if order >= 1:
-        shape = p.shape
-        J = np.zeros(shape + (2, 3))
-        for i in range(2):
-            for j in range(2):
-                J[..., i, j] = mean(parts[1] * w[i] * e[j])
-            J[..., i, 2] = mean(X * w[i])                    # dR0/dσ = X
-        J[..., 0, 0] -= xi * Om / 2.0
-        J[..., 1, 1] -= xi * Om / 2.0
-        J[..., 0, 2] -= xi * p / (4.0 * Om)
-        J[..., 1, 2] -= xi * q / (4.0 * Om)
-        out.append(J)
-    if order >= 2:
-        H = np.zeros(p.shape + (2, 3, 3))
-        for i in range(2):
-            for j in range(2):
-                for k in range(j, 2):
-                    H[..., i, j, k] = H[..., i, k, j] = mean(parts[2] * w[i] * e[j] * e[k])
-                H[..., i, j, 2] = H[..., i, 2, j] = mean(w[i] * e[j])   # d²R0/dσ dp_j = e_j
-        # damping: d/dσ(−ξΩ p/2) = −ξp/(4Ω); second derivatives
-        H[..., 0, 0, 2] -= xi / (4 * Om)
-        H[..., 0, 2, 0] -= xi / (4 * Om)
-        H[..., 1, 1, 2] -= xi / (4 * Om)
-        H[..., 1, 2, 1] -= xi / (4 * Om)
-        H[..., 0, 2, 2] += xi * p / (8 * Om**3)
-        H[..., 1, 2, 2] += xi * q / (8 * Om**3)
-        out.append(H)
-    if order >= 3:
-        T = np.zeros(p.shape + (2, 3, 3, 3))
-        for i in range(2):
-            for j in range(2):
-                for k in range(2):
-                    for m in range(2):
-                        T[..., i, j, k, m] = mean(parts[3] * w[i] * e[j] * e[k] * e[m])
-        T[..., 0, 2, 2, 2] -= 3 * xi * p / (16 * Om**5)
-        T[..., 1, 2, 2, 2] -= 3 * xi * q / (16 * Om**5)
-        for i, pi in ((0, 0), (1, 1)):
-            for perm in ((pi, 2, 2), (2, pi, 2), (2, 2, pi)):
-                T[..., i, perm[0], perm[1], perm[2]] += xi / (8 * Om**3)
-        out.append(T)
-    return out
+
+@lru_cache(maxsize=32)
+def _quadrature_weights(n: int, order: int) -> tuple[Array, Array, list[Array]]:
+    """Nodes cos ψ, sin ψ (ψ = 2πj/n) and matrices W_m with R @ W_m = ⟨R w_i e_j…⟩ (m factors e)."""
+    psi = 2.0 * np.pi * np.arange(n) / n
+    c, s = np.cos(psi), np.sin(psi)
+    w = np.stack([-s, c], axis=-1)                                   # (n, 2)
+    e = np.stack([c, s], axis=-1)
+    W = [w / n]
+    for _ in range(order):
+        W.append(np.einsum("na,nb->nab", W[-1], e).reshape(n, -1))
+    return c, s, W
