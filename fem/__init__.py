@@ -1,1 +1,46 @@
-"""fem package (work in progress)."""
+"""Open 3-D nonlinear FEM of the trapezoidal-section support beams of Zhang et al. 2022.
+
+geometry(θ) → swept ElementHexS2 mesh → Total-Lagrangian St. Venant–Kirchhoff solve under
+displacement control → force–displacement curve of the flexure system → fitted K, Γ.
+
+>>> import fem
+>>> round(fem.youngs_modulus_Pa(300.0) / 1e9, 1)
+170.0
+"""
+
+from fem.beam import BeamModel, BeamPathResult, BeamSupport, NewtonSettings
+from fem.calibration import Calibration, default_calibration, load_calibration
+from fem.errors import CalibrationError, ConvergenceError, FemError, FemInputError, MeshError
+from fem.fit import fit_cubic_stiffness
+from fem.flexure import PAPER_DISPLACEMENTS_M, FlexureResult, solve_flexure_system
+from fem.geometry import PAPER_LAYOUT, FlexureLayout, TrapezoidSection
+from fem.material import DEFAULT_POISSON_RATIO, E0_PA, Material, youngs_modulus_Pa
+from fem.mesh import MESH_PRESETS, MeshDivisions
+
+__all__ = [
+    "BeamModel",
+    "BeamPathResult",
+    "BeamSupport",
+    "Calibration",
+    "CalibrationError",
+    "ConvergenceError",
+    "DEFAULT_POISSON_RATIO",
+    "E0_PA",
+    "FemError",
+    "FemInputError",
+    "FlexureLayout",
+    "FlexureResult",
+    "MESH_PRESETS",
+    "Material",
+    "MeshDivisions",
+    "MeshError",
+    "NewtonSettings",
+    "PAPER_DISPLACEMENTS_M",
+    "PAPER_LAYOUT",
+    "TrapezoidSection",
+    "default_calibration",
+    "fit_cubic_stiffness",
+    "load_calibration",
+    "solve_flexure_system",
+    "youngs_modulus_Pa",
+]

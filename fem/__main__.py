@@ -1,0 +1,3 @@
+from fem._cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,121 @@
+"""Reduced-DOF sparse assembly with a sparsity pattern computed once.
+
+Every mesh dof maps to a reduced index: a free dof, a *master* shared by a rigid face (all its nodes
+move together in that direction), the single prescribed dof ``p`` (the last index), or a fixed dof
+(mapped to a zero slot and dropped). Linear springs between reduced dofs (or to ground) are extra
+COO entries. The CSR matrix of the free block is filled from element matrices
+through a precomputed 0/1 assembly operator (one sparse mat-vec, no sorting per call); the coupling
+column to ``p`` drives the predictor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+__all__ = ["Spring", "ReducedAssembler"]
+
+
+@dataclass(frozen=True)
+class Spring:
+    """Linear spring of stiffness `stiffness_N_per_m` between reduced dofs i and j (j = -1: ground)."""
+
+    i: int
+    j: int
+    stiffness_N_per_m: float
+
+
+class ReducedAssembler:
+    """Assemble element vectors/matrices into the reduced system.
+
+    Parameters
+    ----------
+    element_dofs : (n_el, n_loc) int
+        Global dof numbers of each element.
+    reduced_index : (n_dof,) int
+        Reduced index of every global dof: 0..n_red-1 (index ``n_red-1`` is the prescribed dof),
+        or -1 for a fixed dof.
+    n_reduced : int
+        Number of reduced dofs including the prescribed one.
+    springs : list of Spring
+        Springs between reduced dofs; their topology is fixed here, stiffness per call.
+    """
+
+    def __init__(self, vector_dofs: NDArray[np.int64], matrix_rows: NDArray[np.int64],
+                 matrix_cols: NDArray[np.int64], reduced_index: NDArray[np.int64], n_reduced: int,
+                 springs: list[Spring]):
+        self.n_reduced = n_reduced
+        self.prescribed = n_reduced - 1
+        self.n_free = n_reduced - 1
+        p = self.prescribed
+        R = reduced_index[vector_dofs]  # (n_el, 60)
+        self.gather_index = np.where(R >= 0, R, n_reduced)  # np.append(q, 0)[gather_index] -> element dofs
+        self._vec_keep = np.flatnonzero(R.ravel() >= 0)
+        self._vec_rows = R.ravel()[self._vec_keep]
+        self.springs = springs
+
+        rows = reduced_index[matrix_rows].ravel()
+        cols = reduced_index[matrix_cols].ravel()
+        n_entries = rows.size
+        ff = np.flatnonzero((rows >= 0) & (cols >= 0) & (rows < p) & (cols < p))
+        s_rows, s_cols = [], []
+        for spring in springs:
+            ij = [(spring.i, spring.i)] if spring.j < 0 else [(spring.i, spring.i), (spring.j, spring.j),
+                                                              (spring.i, spring.j), (spring.j, spring.i)]
+            s_rows += [r for r, _ in ij]
+            s_cols += [c for _, c in ij]
+        s_rows = np.asarray(s_rows, dtype=np.int64)
+        s_cols = np.asarray(s_cols, dtype=np.int64)
+        s_ff = np.flatnonzero((s_rows < p) & (s_cols < p))
+        key = np.concatenate([rows[ff], s_rows[s_ff]]) * self.n_free + np.concatenate([cols[ff], s_cols[s_ff]])
+        unique, inverse = np.unique(key, return_inverse=True)
+        ur, uc = np.divmod(unique, self.n_free)
+        self._indptr = np.searchsorted(ur, np.arange(self.n_free + 1)).astype(np.int32)
+        self._indices = uc.astype(np.int32)
+        nnz = len(unique)
+        # Assembly operators: CSR data = A_el @ K_el.ravel() + A_s @ spring_values.
+        n_el_entries = len(ff)
+        self._A_el = sp.csr_matrix((np.ones(n_el_entries), (inverse[:n_el_entries], ff)), shape=(nnz, n_entries))
+        self._A_s = sp.csr_matrix((np.ones(len(s_ff)), (inverse[n_el_entries:], s_ff)), shape=(nnz, len(s_rows)))
+        fp = np.flatnonzero((rows >= 0) & (rows < p) & (cols == p))
+        self._A_fp = sp.csr_matrix((np.ones(len(fp)), (rows[fp], fp)), shape=(self.n_free, n_entries))
+        s_fp = np.flatnonzero((s_rows < p) & (s_cols == p))
+        self._A_sfp = sp.csr_matrix((np.ones(len(s_fp)), (s_rows[s_fp], s_fp)), shape=(self.n_free, len(s_rows)))
+        self.nnz = nnz
+
+    def spring_entry_values(self) -> NDArray[np.float64]:
+        vals = []
+        for s in self.springs:
+            k = s.stiffness_N_per_m
+            vals += [k] if s.j < 0 else [k, k, -k, -k]
+        return np.asarray(vals, dtype=float)
+
+    def element_values(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Reduced displacements gathered per element (n_el, n_loc), fixed dofs = 0."""
+        q_ext = np.append(q, 0.0)
+        return q_ext[self.gather_index]
+
+    def vector(self, f_el: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Reduced internal-force vector (n_reduced,) incl. spring forces."""
+        r = np.bincount(self._vec_rows, weights=f_el.ravel()[self._vec_keep], minlength=self.n_reduced)
+        for s in self.springs:
+            if s.j < 0:
+                r[s.i] += s.stiffness_N_per_m * q[s.i]
+            else:
+                t = s.stiffness_N_per_m * (q[s.i] - q[s.j])
+                r[s.i] += t
+                r[s.j] -= t
+        return r
+
+    def matrix(self, K_el: NDArray[np.float64]) -> tuple[sp.csc_matrix, NDArray[np.float64]]:
+        """Free-free tangent (CSC, symmetric) and the coupling column to the prescribed dof."""
+        k = K_el.ravel()
+        sv = self.spring_entry_values()
+        data = self._A_el @ k + self._A_s @ sv
+        # CSR of a symmetric matrix read as CSC is the same matrix, so no conversion is needed.
+        K = sp.csc_matrix((data, self._indices, self._indptr), shape=(self.n_free, self.n_free))
+        k_fp = self._A_fp @ k + self._A_sfp @ sv
+        return K, k_fp

@@ -1,0 +1,292 @@
+"""One fixed-guided 3-D beam under displacement control (Total-Lagrangian SVK, ElementHexS2).
+
+Boundary conditions
+-------------------
+* root face x = 0: clamped (all displacement components zero);
+* guided face x = L: rigid in translation. All its nodes share one lateral displacement (y) and one
+  axial displacement (x); z is held (the frame moves in-plane). The lateral master is driven by the
+  prescribed displacement, either directly or through a series spring ``k_s``; the axial master is
+  ``"free"`` (floats), ``"fixed"``, or tied to ground by an axial spring ``k_a``.
+
+The reaction force is the lateral internal force at the prescribed dof: the summed y-reactions of the
+loaded face, or k_s (x − u_face) with a series spring (the spring is an extra DOF of the FE system).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse.linalg as spla
+from numpy.typing import ArrayLike, NDArray
+
+from fem.assembly import ReducedAssembler, Spring
+from fem.errors import ConvergenceError, FemInputError
+from fem.geometry import TrapezoidSection
+from fem.kernel import ElementData, element_data, svk_residual, svk_residual_and_tangent
+from fem.material import Material
+from fem.mesh import MeshDivisions, beam_mesh
+
+__all__ = ["BeamSupport", "BeamModel", "BeamPathResult", "NewtonSettings"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class BeamSupport:
+    """Guided-end conditions of a fixed-guided beam.
+
+    Parameters
+    ----------
+    axial : {"free", "fixed", "spring"}
+        Axial (x) condition of the rigid guided face.
+    axial_spring_N_per_m : float
+        Axial support stiffness k_a to ground when ``axial == "spring"``, N/m.
+    series_spring_N_per_m : float or None
+        Lateral spring k_s between the prescribed displacement and the guided face, N/m; None = rigid.
+    """
+
+    axial: str = "free"
+    axial_spring_N_per_m: float = math.inf
+    series_spring_N_per_m: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.axial not in ("free", "fixed", "spring"):
+            raise FemInputError(f"BeamSupport.axial must be one of ['fixed', 'free', 'spring']. Got {self.axial!r} instead.")
+        if self.axial == "spring" and not (0 < self.axial_spring_N_per_m < math.inf):
+            raise FemInputError(f"axial_spring_N_per_m must be finite and > 0 for axial='spring'. "
+                                f"Got {self.axial_spring_N_per_m!r} instead.")
+        if self.series_spring_N_per_m is not None and not (0 < self.series_spring_N_per_m < math.inf):
+            raise FemInputError(f"series_spring_N_per_m must be None or finite and > 0. "
+                                f"Got {self.series_spring_N_per_m!r} instead.")
+
+    def scaled(self, factor: float) -> "BeamSupport":
+        """Springs multiplied by `factor` (e.g. E(T)/E0: the supports are silicon too)."""
+        return BeamSupport(self.axial, self.axial_spring_N_per_m * factor if self.axial == "spring" else self.axial_spring_N_per_m,
+                           None if self.series_spring_N_per_m is None else self.series_spring_N_per_m * factor)
+
+
+@dataclass(frozen=True)
+class NewtonSettings:
+    """Newton–Raphson controls.
+
+    ``rtol``: converged when ‖r_free‖₂ ≤ rtol · ‖f_e‖₂ + ``atol_N``, with ‖f_e‖₂ the norm of all element
+    internal-force vectors (so support reactions set the scale).
+    A step whose Newton loop needs more than ``max_iterations`` is halved, at most ``max_step_cuts``
+    times in a row, before `ConvergenceError` is raised.
+    """
+
+    rtol: float = 1e-9
+    atol_N: float = 1e-13
+    max_iterations: int = 12
+    max_step_cuts: int = 8
+
+
+@dataclass(frozen=True)
+class BeamPathResult:
+    """Force–displacement path of one beam (SI units)."""
+
+    displacement_m: NDArray[np.float64]
+    force_N: NDArray[np.float64]
+    newton_iterations: list[int]
+    residual_norm_N: list[float]
+    step_cuts: int
+    face_axial_displacement_m: NDArray[np.float64]
+    face_lateral_displacement_m: NDArray[np.float64]
+    n_dofs: int
+    final_state: NDArray[np.float64] = field(repr=False)
+
+
+def _factorise(K):
+    """SuperLU of the symmetric tangent (COLAMD ordering, diagonal pivots preferred)."""
+    return spla.splu(K, permc_spec="COLAMD", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+
+
+class BeamModel:
+    """Precomputed FE model of one straight fixed-guided beam.
+
+    Parameters
+    ----------
+    length_m : float
+        Beam length, m.
+    section : TrapezoidSection
+        Cross-section (θ and dimensions).
+    divisions : MeshDivisions
+        Hexahedra along length, width, depth.
+    support : BeamSupport
+        Guided-end conditions.
+    """
+
+    def __init__(self, length_m: float, section: TrapezoidSection, divisions: MeshDivisions, support: BeamSupport):
+        self.length_m = float(length_m)
+        self.section = section
+        self.divisions = divisions
+        self.support = support
+        self.mesh = beam_mesh(length_m, section, divisions)
+        self.data: ElementData = element_data(self.mesh)
+        n_nodes = self.data.n_nodes
+        x = self.data.dof_locations[:, 0]
+        tol = 1e-9 * length_m
+        root = np.flatnonzero(np.abs(x) < tol)
+        face = np.flatnonzero(np.abs(x - length_m) < tol)
+        self.face_nodes = face
+
+        index = np.full(3 * n_nodes, -2, dtype=np.int64)  # -2 = not yet assigned
+        index[3 * root[:, None] + np.arange(3)] = -1
+        index[3 * face + 2] = -1
+        index[3 * face] = -3  # masters, numbered below
+        index[3 * face + 1] = -3
+        interior = np.flatnonzero(index == -2)
+        index[interior] = np.arange(len(interior))
+        n = len(interior)
+        springs: list[Spring] = []
+        if support.axial == "fixed":
+            index[3 * face] = -1
+            self.axial_master = None
+        else:
+            self.axial_master = n
+            index[3 * face] = n
+            n += 1
+            if support.axial == "spring":
+                springs.append(Spring(self.axial_master, -1, support.axial_spring_N_per_m))
+        if support.series_spring_N_per_m is None:
+            self.lateral_master = n  # the face itself is prescribed
+            index[3 * face + 1] = n
+            n += 1
+        else:
+            self.lateral_master = n
+            index[3 * face + 1] = n
+            springs.append(Spring(n, n + 1, support.series_spring_N_per_m))
+            n += 2
+        self.reduced_index = index
+        self.n_reduced = n
+        self.assembler = ReducedAssembler(self.data.vector_dofs, self.data.matrix_rows, self.data.matrix_cols,
+                                          index, n, springs)
+
+    @property
+    def n_dofs(self) -> int:
+        """Number of unknowns of the FE system (free dofs incl. masters)."""
+        return self.n_reduced - 1
+
+    def _material_constants(self, material: Material) -> tuple[float, float, float]:
+        lam, mu = material.lame_Pa
+        return lam, mu, material.thermal_strain
+
+    def displacement_field(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Nodal displacements (n_nodes, 3) in m from the reduced state `q`."""
+        return np.append(q, 0.0)[np.where(self.reduced_index >= 0, self.reduced_index, self.n_reduced)].reshape(-1, 3)
+
+    def internal_force(self, q: NDArray[np.float64], material: Material, support_scale: float = 1.0) -> NDArray[np.float64]:
+        """Reduced internal-force vector (N) at reduced state `q`."""
+        lam, mu, eps = self._material_constants(material)
+        asm = self._assembler_for(support_scale)
+        f_el = svk_residual(self.data, asm.element_values(q).reshape(-1, 20, 3), lam, mu, eps)
+        return asm.vector(f_el, q)
+
+    def _assembler_for(self, support_scale: float) -> ReducedAssembler:
+        if support_scale == 1.0:
+            return self.assembler
+        asm = self.assembler
+        scaled = ReducedAssembler.__new__(ReducedAssembler)
+        scaled.__dict__.update(asm.__dict__)
+        scaled.springs = [Spring(s.i, s.j, s.stiffness_N_per_m * support_scale) for s in asm.springs]
+        return scaled
+
+    def solve_path(self, displacement_m: ArrayLike, material: Material, *, support_scale: float = 1.0,
+                   newton: NewtonSettings = NewtonSettings()) -> BeamPathResult:
+        """Impose the lateral displacements `displacement_m` (m, increasing from 0) and record the reaction.
+
+        Each step: tangent predictor (the prescribed increment applied through the last factorised
+        tangent), then full Newton. A failing step is halved up to ``newton.max_step_cuts`` times.
+
+        Raises
+        ------
+        ConvergenceError
+            If a step does not converge after the allowed cuts.
+        """
+        targets = np.asarray(displacement_m, dtype=float)
+        lam, mu, eps = self._material_constants(material)
+        asm = self._assembler_for(support_scale)
+        p = asm.prescribed
+        data = self.data
+
+        def residual(q):
+            """Reduced internal forces at q and the convergence scale ‖f_e‖₂ (N)."""
+            f_el = svk_residual(data, asm.element_values(q).reshape(-1, 20, 3), lam, mu, eps)
+            return asm.vector(f_el, q), float(np.linalg.norm(f_el))
+
+        def factorised_tangent(q):
+            _, K_el = svk_residual_and_tangent(data, asm.element_values(q).reshape(-1, 20, 3), lam, mu, eps)
+            K, k_fp = asm.matrix(K_el)
+            return _factorise(K), k_fp
+
+        def converged(r, scale):
+            res = float(np.linalg.norm(r[:p]))
+            return res, res <= newton.rtol * scale + newton.atol_N
+
+        def newton_loop(q, r, scale):
+            """Full Newton on the free dofs at fixed q[p] -> (q, r, scale, lu, k_fp, iterations, residual) or None."""
+            for it in range(1, newton.max_iterations + 1):
+                lu, k_fp = factorised_tangent(q)
+                dq = -lu.solve(r[:p])
+                if not np.all(np.isfinite(dq)):
+                    return None
+                q = q.copy()
+                q[:p] += dq
+                r, scale = residual(q)
+                res, ok = converged(r, scale)
+                if not np.isfinite(res):
+                    return None
+                if ok:
+                    return q, r, scale, lu, k_fp, it, res
+            return None
+
+        q = np.zeros(self.n_reduced)
+        r, scale = residual(q)
+        lu, k_fp = factorised_tangent(q)
+        forces, iterations, residuals, axial, lateral = [], [], [], [], []
+        cuts_total = 0
+        current = 0.0
+        for target in targets:
+            step_its = 0
+            step_res, done = converged(r, scale)
+            cuts = 0
+            # A target equal to the current state is still equilibrated (thermal strain loads x = 0).
+            while not (target == current and done):
+                trial = current + (target - current) / 2**cuts
+                qt = q.copy()
+                qt[p] = trial
+                qt[:p] -= lu.solve(k_fp * (trial - current))  # predictor: the increment through the tangent
+                rt, st = residual(qt)
+                res, ok = converged(rt, st)
+                result = (qt, rt, st, lu, k_fp, 0, res) if ok else newton_loop(qt, rt, st)
+                if result is None:
+                    cuts += 1
+                    cuts_total += 1
+                    if cuts > newton.max_step_cuts:
+                        raise ConvergenceError(
+                            f"Newton did not converge at lateral displacement {trial * 1e6:.4g} um (target "
+                            f"{target * 1e6:.4g} um) after {newton.max_step_cuts} step cuts (max "
+                            f"{newton.max_iterations} iterations per step, rtol={newton.rtol:g}); "
+                            "use smaller displacement steps or check the supports.")
+                    logger.info("step to %.4g um failed; cutting the increment to %.4g um", trial * 1e6,
+                                (trial - current) / 2 * 1e6)
+                    continue
+                q, r, scale, lu, k_fp, its, step_res = result
+                step_its += its
+                current = trial
+                done = True
+                cuts = max(cuts - 1, 0)
+            forces.append(r[p])
+            iterations.append(step_its)
+            residuals.append(step_res)
+            axial.append(q[self.axial_master] if self.axial_master is not None else 0.0)
+            lateral.append(q[self.lateral_master])
+            logger.debug("x = %.3g um: F = %.6g N, %d Newton iterations", target * 1e6, r[p], step_its)
+        return BeamPathResult(displacement_m=targets, force_N=np.asarray(forces), newton_iterations=iterations,
+                              residual_norm_N=residuals, step_cuts=cuts_total,
+                              face_axial_displacement_m=np.asarray(axial),
+                              face_lateral_displacement_m=np.asarray(lateral), n_dofs=self.n_dofs,
+                              final_state=q)

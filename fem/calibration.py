@@ -1,0 +1,103 @@
+"""Calibration of the two support springs of the flexure model (k_s, k_a) at θ = 0, T = 300 K.
+
+Document format (JSON)::
+
+    {"schema": "gyrobeam/fem-calibration", "schema_version": 1,
+     "series_spring_N_per_m": ..., "axial_spring_N_per_m": ...,       # at E0 (300 K); scale with E(T)/E0
+     "inputs": {...}, "method": "...", "targets": {...}, "achieved": {...}, "residuals": {...}}
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fem.errors import CalibrationError
+
+__all__ = ["CALIBRATION_SCHEMA", "CALIBRATION_SCHEMA_VERSIONS", "Calibration", "load_calibration",
+           "default_calibration"]
+
+CALIBRATION_SCHEMA = "gyrobeam/fem-calibration"
+CALIBRATION_SCHEMA_VERSIONS = (1,)
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Support springs of the flexure model, at E0 = 170 GPa (300 K).
+
+    Parameters
+    ----------
+    series_spring_N_per_m : float
+        k_s, lateral spring in series with each external beam (extra external-path compliance), N/m.
+    axial_spring_N_per_m : float
+        k_a, axial support of each internal segment's guided end, N/m.
+    document : dict
+        The full calibration record (inputs, method, targets, residuals) it was loaded from.
+    """
+
+    series_spring_N_per_m: float
+    axial_spring_N_per_m: float
+    document: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        for name in ("series_spring_N_per_m", "axial_spring_N_per_m"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise CalibrationError(f"Calibration.{name} must be a finite number > 0 N/m. Got {v!r} instead.")
+
+    @property
+    def sha256(self) -> str:
+        """sha256 of the canonical JSON of the document (provenance for campaign manifests)."""
+        return hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode()).hexdigest()
+
+    def to_dict(self) -> dict:
+        doc = dict(self.document)
+        doc.update({"schema": CALIBRATION_SCHEMA, "schema_version": 1,
+                    "series_spring_N_per_m": self.series_spring_N_per_m,
+                    "axial_spring_N_per_m": self.axial_spring_N_per_m})
+        return doc
+
+    @classmethod
+    def from_dict(cls, doc: dict, source: str = "<dict>") -> "Calibration":
+        if not isinstance(doc, dict) or doc.get("schema") != CALIBRATION_SCHEMA:
+            raise CalibrationError(f"{source} is not a {CALIBRATION_SCHEMA!r} document "
+                                   f"(schema={doc.get('schema') if isinstance(doc, dict) else None!r}).")
+        if doc.get("schema_version") not in CALIBRATION_SCHEMA_VERSIONS:
+            raise CalibrationError(f"{source} has schema_version {doc.get('schema_version')!r}; fem reads "
+                                   f"{list(CALIBRATION_SCHEMA_VERSIONS)}.")
+        try:
+            return cls(float(doc["series_spring_N_per_m"]), float(doc["axial_spring_N_per_m"]), document=doc)
+        except KeyError as err:
+            raise CalibrationError(f"{source} lacks the key {err.args[0]!r}.") from None
+        except (TypeError, ValueError):
+            raise CalibrationError(f"{source}: spring stiffnesses must be numbers of N/m.") from None
+
+
+def load_calibration(path: str | Path) -> Calibration:
+    """Read a calibration JSON document (``schema`` "gyrobeam/fem-calibration", version 1).
+
+    Raises
+    ------
+    CalibrationError
+        If the file is missing, not JSON, or not a supported calibration document.
+    """
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise CalibrationError(f"Calibration file {str(path)!r} does not exist.") from None
+    except (OSError, json.JSONDecodeError) as err:
+        raise CalibrationError(f"Cannot read calibration file {str(path)!r}: {err}") from None
+    return Calibration.from_dict(doc, source=str(path))
+
+
+def default_calibration() -> Calibration:
+    """The calibration shipped with the package (`fem/calibration_default.json`, a copy of
+    ``data/calibration/zhang2022_theta0_T300.json``; a test keeps the two identical)."""
+    from importlib.resources import files
+
+    text = files("fem").joinpath("calibration_default.json").read_text()
+    return Calibration.from_dict(json.loads(text), source="fem/calibration_default.json")
