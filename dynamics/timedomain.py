@@ -547,6 +547,7 @@ class SweepResponse:
     settled: NDArray[np.bool_]
     periods: NDArray[np.int64]
     newton: NDArray[np.bool_]
+    state: NDArray[np.float64]
     pulled_in: bool
     pull_in_Omega: float | None
     method: str
@@ -573,7 +574,8 @@ class SweepResponse:
             "A_d_m": clean(self.A_d_m), "A_s_m": clean(self.A_s_m),
             "phase_d_rad": clean(self.phase_d_rad), "phase_s_rad": clean(self.phase_s_rad),
             "settled": self.settled.tolist(), "periods": self.periods.tolist(),
-            "newton": self.newton.tolist(), "pulled_in": self.pulled_in,
+            "newton": self.newton.tolist(),
+            "state_at_phase0": [clean(row) for row in self.state], "pulled_in": self.pulled_in,
             "pull_in_Omega": self.pull_in_Omega, "method": self.method, "force_law": self.force_law,
             "steps_per_period": self.steps_per_period, "x0_m": self.x0_m, **self.meta,
         }
@@ -626,6 +628,7 @@ def frequency_sweep(model: GyroscopeModel | NondimParams, Omega: Sequence[float]
     settled = np.zeros(n, dtype=bool)
     periods = np.zeros(n, dtype=np.int64)
     newton = np.zeros(n, dtype=bool)
+    states = np.full((n, 4), np.nan)
     pull_in_Omega = None
     for i, w in enumerate(om):
         st = _settle(law, s, float(w), opt)
@@ -637,13 +640,13 @@ def frequency_sweep(model: GyroscopeModel | NondimParams, Omega: Sequence[float]
             logger.info("pull-in at Omega=%.6f after %d periods", w, st.periods)
             break
         H[i] = (st.H_X, st.H_Y)
-        s = st.state
+        s = states[i] = st.state
     x0 = p.x0_m
     return SweepResponse(
         direction=direction, Omega=om, omega_rad_per_s=om * p.omega_x_rad_per_s,
         A_d_m=np.abs(H[:, 0]) * x0, A_s_m=np.abs(H[:, 1]) * x0,
         phase_d_rad=np.angle(H[:, 0]), phase_s_rad=np.angle(H[:, 1]), settled=settled, periods=periods,
-        newton=newton, pulled_in=pull_in_Omega is not None, pull_in_Omega=pull_in_Omega,
+        newton=newton, state=states, pulled_in=pull_in_Omega is not None, pull_in_Omega=pull_in_Omega,
         method=opt.method, force_law=force_law, steps_per_period=opt.steps_per_period, x0_m=x0,
         meta={"pull_in_threshold": law.pull_in_threshold if math.isfinite(law.pull_in_threshold) else None,
               "settle_tol": opt.settle_tol, "accelerate": opt.accelerate})

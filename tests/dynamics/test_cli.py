@@ -1,0 +1,68 @@
+"""The dynamics CLI, in process: JSON contracts, plots and one-line errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from dynamics._cli import build_parser, main
+
+
+def test_pull_in_json(capsys):
+    assert main(["pull-in", "--vd", "30", "--theta", "0", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {"X_p", "A_p_m", "barrier"} <= set(data)
+    assert data["A_p_m"] == pytest.approx(data["X_p"] * 30e-6)
+    assert 0.99 < data["X_p"] < 0.995
+
+
+def test_pull_in_frozen_stiffness_reverses_theta_trend(capsys):
+    out = []
+    for theta in ("-1", "1"):
+        assert main(["pull-in", "--vd", "30", "--theta", theta, "--freeze-stiffness-at", "0", "--json"]) == 0
+        out.append(json.loads(capsys.readouterr().out)["X_p"])
+    assert out[1] > out[0]
+
+
+def test_sweep_json_and_plot(capsys, tmp_path):
+    png = tmp_path / "sweep.png"
+    argv = ["sweep", "--vd", "30", "--va", "10", "--theta", "0", "--omega-from", "0.99",
+            "--omega-to", "1.02", "--points", "6", "--direction", "down", "--json", "--plot", str(png)]
+    assert main(argv) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {"Omega", "A_d_m", "A_s_m", "pulled_in"} <= set(data)
+    assert data["Omega"][0] > data["Omega"][-1] and len(data["A_d_m"]) == 6
+    assert data["pulled_in"] is False and all(a > 0 for a in data["A_d_m"])
+    assert png.stat().st_size > 1000
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["pull-in", "--vd", "0", "--theta", "0"], "vd_V must be > 0"),
+    (["pull-in", "--vd", "-30", "--theta", "0"], "vd_V must be > 0"),
+    (["pull-in", "--vd", "30", "--theta", "2.5"], "theta_deg=2.5 is outside"),
+    (["sweep", "--vd", "30", "--va", "-1", "--omega-from", "0.9", "--omega-to", "1.1"], "va_V must be >= 0"),
+    (["sweep", "--vd", "30", "--va", "10", "--omega-from", "1.1", "--omega-to", "0.9"],
+     "--omega-from must be < --omega-to"),
+    (["sweep", "--vd", "30", "--va", "10", "--omega-from", "0", "--omega-to", "0.9"], "--omega-from must be > 0"),
+    (["sweep", "--vd", "30", "--va", "10", "--omega-from", "0.9", "--omega-to", "1.1", "--points", "1"],
+     "--points must be >= 2"),
+    (["pull-in", "--vd", "30", "--surrogate", "nope"], "nope"),
+])
+def test_bad_input_is_one_line_exit_1(argv, match, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(argv)
+    assert exc.value.code == 1
+    err = capsys.readouterr().err.strip()
+    assert match in err and "\n" not in err and "Traceback" not in err
+
+
+def test_usage_error_exits_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["sweep", "--vd", "30"])
+    assert exc.value.code == 2
+
+
+def test_parser_has_core_subcommands():
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    assert {"model", "pull-in", "sweep", "figures"} <= set(sub.choices)
