@@ -81,10 +81,11 @@ def calibrate_supports(*, mesh: str | MeshDivisions = "default", poisson_ratio: 
     F20 = float(F[np.argmin(np.abs(x - 20e-6))])
     doc = {
         "schema": CALIBRATION_SCHEMA, "schema_version": 1,
-        "series_spring_N_per_m": k_s, "axial_spring_N_per_m": k_a,
+        "series_spring_N_per_m": k_s, "axial_spring_N_per_m": k_a, "series_spring_theta_scaling": "bending",
         "description": ("k_s: lateral spring in series with each of the 4 external 800 um beams; k_a: axial "
                         "support of the guided end of each of the 4 internal 1660 um segments. Values at "
-                        "E0 = 170 GPa; both scale with E(T)/E0."),
+                        "E0 = 170 GPa and theta = 0; both scale with E(T)/E0; k_s scales with the section's "
+                        "integral of w(z)^3 dz (series_spring_theta_scaling 'bending'), k_a is independent of theta."),
         "created_utc": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
         "inputs": {"theta_deg": 0.0, "temperature_K": T0_K, "mesh": div.to_dict(), "poisson_ratio": poisson_ratio,
                    "E0_Pa": material.E_Pa, "layout": layout.to_dict(), "displacement_m": x.tolist(),

@@ -3,7 +3,8 @@
 Document format (JSON)::
 
     {"schema": "gyrobeam/fem-calibration", "schema_version": 1,
-     "series_spring_N_per_m": ..., "axial_spring_N_per_m": ...,       # at E0 (300 K); scale with E(T)/E0
+     "series_spring_N_per_m": ..., "axial_spring_N_per_m": ...,       # at E0 (300 K) and θ = 0
+     "series_spring_theta_scaling": "bending" | "constant",
      "inputs": {...}, "method": "...", "targets": {...}, "achieved": {...}, "residuals": {...}}
 """
 
@@ -22,6 +23,7 @@ __all__ = ["CALIBRATION_SCHEMA", "CALIBRATION_SCHEMA_VERSIONS", "Calibration", "
 
 CALIBRATION_SCHEMA = "gyrobeam/fem-calibration"
 CALIBRATION_SCHEMA_VERSIONS = (1,)
+SERIES_SPRING_SCALINGS = ("bending", "constant")
 
 
 @dataclass(frozen=True)
@@ -34,12 +36,18 @@ class Calibration:
         k_s, lateral spring in series with each external beam (extra external-path compliance), N/m.
     axial_spring_N_per_m : float
         k_a, axial support of each internal segment's guided end, N/m.
+    series_spring_theta_scaling : {"bending", "constant"}
+        How k_s follows θ. ``"bending"``: the external-path compliance is in-plane bending of
+        DRIE-etched silicon of the beams' section, so k_s(θ) = k_s · ∫w(z)³dz(θ) / ∫w(z)³dz(0).
+        ``"constant"``: k_s independent of θ. k_a is independent of θ in both cases (anchor support).
+        Both springs scale with E(T)/E0.
     document : dict
         The full calibration record (inputs, method, targets, residuals) it was loaded from.
     """
 
     series_spring_N_per_m: float
     axial_spring_N_per_m: float
+    series_spring_theta_scaling: str = "bending"
     document: dict = field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -47,6 +55,25 @@ class Calibration:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise CalibrationError(f"Calibration.{name} must be a finite number > 0 N/m. Got {v!r} instead.")
+        if self.series_spring_theta_scaling not in SERIES_SPRING_SCALINGS:
+            raise CalibrationError(f"Calibration.series_spring_theta_scaling must be one of "
+                                   f"{list(SERIES_SPRING_SCALINGS)}. Got {self.series_spring_theta_scaling!r} instead.")
+
+    def series_spring_at(self, theta_deg: float) -> float:
+        """k_s at inclination `theta_deg` (E0), N/m."""
+        if self.series_spring_theta_scaling == "constant":
+            return self.series_spring_N_per_m
+        from fem.geometry import PAPER_LAYOUT
+
+        ratio = (PAPER_LAYOUT.section(theta_deg).second_moment_lateral_m4
+                 / PAPER_LAYOUT.section(0.0).second_moment_lateral_m4)
+        return self.series_spring_N_per_m * ratio
+
+    def replace(self, **changes) -> "Calibration":
+        """Copy with fields changed (e.g. ``series_spring_theta_scaling="constant"``)."""
+        import dataclasses
+
+        return dataclasses.replace(self, **changes)
 
     @property
     def sha256(self) -> str:
@@ -57,7 +84,8 @@ class Calibration:
         doc = dict(self.document)
         doc.update({"schema": CALIBRATION_SCHEMA, "schema_version": 1,
                     "series_spring_N_per_m": self.series_spring_N_per_m,
-                    "axial_spring_N_per_m": self.axial_spring_N_per_m})
+                    "axial_spring_N_per_m": self.axial_spring_N_per_m,
+                    "series_spring_theta_scaling": self.series_spring_theta_scaling})
         return doc
 
     @classmethod
@@ -69,7 +97,8 @@ class Calibration:
             raise CalibrationError(f"{source} has schema_version {doc.get('schema_version')!r}; fem reads "
                                    f"{list(CALIBRATION_SCHEMA_VERSIONS)}.")
         try:
-            return cls(float(doc["series_spring_N_per_m"]), float(doc["axial_spring_N_per_m"]), document=doc)
+            return cls(float(doc["series_spring_N_per_m"]), float(doc["axial_spring_N_per_m"]),
+                       str(doc["series_spring_theta_scaling"]), document=doc)
         except KeyError as err:
             raise CalibrationError(f"{source} lacks the key {err.args[0]!r}.") from None
         except (TypeError, ValueError):

@@ -1,7 +1,8 @@
 """Force–displacement response of the whole x-suspension: F = 4 F_ext(x) + 4 F_seg(x) (paper eq. 8).
 
 * external path (×4): fixed-guided 800 µm beam, guided end axially free, in series with the lateral
-  spring k_s. The spring is an extra DOF of the FE system: the prescribed dof is the system
+  spring k_s (by default scaled with ∫w³dz(θ): the extra compliance is in-plane bending of silicon
+  etched with the same sidewalls; see `Calibration.series_spring_theta_scaling`). The spring is an extra DOF of the FE system: the prescribed dof is the system
   displacement x, the beam end moves by x − F/k_s (solved consistently by Newton);
 * internal path (×4 segments = 2 clamped–clamped units): fixed-guided 1660 µm segment whose guided
   end is prescribed laterally and tied axially to ground by the axial support k_a.
@@ -89,7 +90,7 @@ def flexure_models(theta_deg: float, *, mesh: str | MeshDivisions = "default",
     """The (external, internal) unit models at `theta_deg` (cached; springs at E0)."""
     TrapezoidSection(theta_deg, layout.width_top_m, layout.height_m)  # validates θ
     cal = calibration if calibration is not None else default_calibration()
-    return _models(float(theta_deg), mesh_divisions(mesh), layout, cal.series_spring_N_per_m,
+    return _models(float(theta_deg), mesh_divisions(mesh), layout, cal.series_spring_at(theta_deg),
                    cal.axial_spring_N_per_m)
 
 
@@ -190,5 +191,7 @@ def solve_flexure_system(theta_deg: float, temperature_K: float, *, mesh: str | 
         poisson_ratio=float(poisson_ratio), thermal_strain=bool(thermal_strain),
         mesh=mesh_divisions(mesh).to_dict(), n_dofs={"external": external.n_dofs, "internal": internal.n_dofs},
         calibration={"series_spring_N_per_m": cal.series_spring_N_per_m,
-                     "axial_spring_N_per_m": cal.axial_spring_N_per_m, "sha256": cal.sha256},
+                     "axial_spring_N_per_m": cal.axial_spring_N_per_m,
+                     "series_spring_theta_scaling": cal.series_spring_theta_scaling,
+                     "series_spring_at_theta_N_per_m": cal.series_spring_at(theta), "sha256": cal.sha256},
         wall_s=time.perf_counter() - t0)
