@@ -403,9 +403,12 @@ def sensitivity(model: GyroscopeModel, *, Omega: float = 1.0,
 def model_from_args(args: argparse.Namespace, *, temperature_K: float | None = None) -> GyroscopeModel:
     """Build the model named by the common CLI options (--vd --va --theta --temperature --surrogate
     --force-factor)."""
+    import surrogate
+
     params = GyroscopeParameters(force_factor=float(getattr(args, "force_factor", 1.0)))
     T = args.temperature if temperature_K is None else temperature_K
-    return GyroscopeModel(params, args.surrogate, theta_deg=args.theta, temperature_K=T, vd_V=args.vd,
+    stiffness = surrogate.load(args.surrogate, store=getattr(args, "store", None))
+    return GyroscopeModel(params, stiffness, theta_deg=args.theta, temperature_K=T, vd_V=args.vd,
                           va_V=args.va, omega_z_rad_per_s=0.0)
 
 
@@ -417,6 +420,7 @@ def add_model_arguments(p: argparse.ArgumentParser, *, temperature: bool = True)
     if temperature:
         p.add_argument("--temperature", type=float, default=300.0, help="temperature in K (default 300)")
     p.add_argument("--surrogate", default="zhang2022", help="stiffness surrogate ref (default zhang2022)")
+    p.add_argument("--store", default=None, help="surrogate store directory (default ./data/surrogates)")
     p.add_argument("--force-factor", type=float, default=1.0,
                    help="Nfac multiplying N in the comb forces (equations.md §(c)7; default 1)")
     p.add_argument("--force-model", choices=FORCE_MODELS, default="taylor",
@@ -463,6 +467,6 @@ def run_cli(argv: Sequence[str] | None, register: Any) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
-    except (DynamicsError, ValueError, OSError) as err:
+    except (DynamicsError, ValueError, OSError) as err:    # SurrogateError subclasses ValueError
         parser.exit(1, f"dynamics: error: {err}\n")
     return 1

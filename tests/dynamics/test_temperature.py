@@ -1,0 +1,103 @@
+"""Temperature stability at the 300 K working frequency (eq. 35) and claims 23–25.
+
+Claim 24 (Fig. 22): A_s rises 10 % at 360 K and falls 21.5 % at 240 K (Table-1 case). The issue's
+tolerance is 3 percentage points; the reference notes (equations.md §(c)6) predict −20.0 % / +9.2 % for
+ξ = 1/Q, and ξ = 1/(2Q) would give −27.2 % / +26.7 % (outside), so this test also decides ξ.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from dynamics.model import GyroscopeModel, GyroscopeParameters
+from dynamics.performance import run_cli
+from dynamics.temperature import add_subcommands, temperature_stability
+
+T5 = (240.0, 270.0, 300.0, 330.0, 360.0)
+
+
+@pytest.fixture(scope="module")
+def table1():
+    return temperature_stability(GyroscopeModel(theta_deg=0.0, vd_V=30.0, va_V=10.0))
+
+
+def test_claim24_output_change_within_3pp(table1):
+    assert table1.change_at_360K == pytest.approx(0.10, abs=0.03)
+    assert table1.change_at_240K == pytest.approx(-0.215, abs=0.03)
+
+
+def test_claim24_rejects_xi_half_over_Q():
+    """ξ = 1/(2Q) (Q doubled in the model) moves the 360 K change far outside the 3 pp band."""
+    m = GyroscopeModel(GyroscopeParameters(quality_factor=2 * 116.95), None, 0.0, 300.0, 30.0, 10.0)
+    r = temperature_stability(m, (240.0, 300.0, 360.0))
+    assert abs(r.change_at_360K - 0.10) > 0.1 and abs(r.change_at_240K + 0.215) > 0.03
+
+
+def test_working_frequency_is_held_at_300K(table1):
+    """Ω(T) = √(K(300)/K(T)); K falls with T (fit slope −6.06e-5/K) so Ω rises with T."""
+    i300 = int(np.nonzero(table1.temperature_K == 300.0)[0][0])
+    assert table1.Omega[i300] == 1.0
+    assert np.allclose(table1.Omega, np.sqrt(table1.K_N_per_m[i300] / table1.K_N_per_m), rtol=1e-14)
+    assert np.all(np.diff(table1.Omega) > 0)
+
+
+def test_claim23_peak_frequency_varies_less_than_1_percent():
+    """Sense-peak frequency located to 5e-4 in Ω (0.05 %), far below the 1 % claim."""
+    r = temperature_stability(GyroscopeModel(theta_deg=0.0, vd_V=30.0, va_V=10.0), (240.0, 360.0), peak=True)
+    assert 0 < r.peak_frequency_variation < 0.01
+    # it moves with the stiffness: lower at high T
+    assert r.peak_frequency_Hz[0] > r.peak_frequency_Hz[-1]
+
+
+def test_kappa_is_the_largest_relative_S_change(table1):
+    S = table1.S_m_per_rad_s
+    i300 = int(np.nonzero(table1.temperature_K == 300.0)[0][0])
+    assert table1.kappa == pytest.approx(np.max(np.abs(S / S[i300] - 1)), rel=1e-15)
+    assert 0.05 < table1.kappa < 0.5
+
+
+@pytest.fixture(scope="module")
+def kappa_grid():
+    out = {}
+    for ve in (5.0, 15.0, 25.0):
+        for th in (-2.0, 0.0, 2.0):
+            r = temperature_stability(GyroscopeModel(theta_deg=th, vd_V=ve, va_V=ve), T5)
+            assert r.success, r.message
+            out[ve, th] = r.kappa
+    return out
+
+
+def test_claim25_kappa_rises_then_falls_with_VE_and_is_smaller_at_large_VE(kappa_grid):
+    for th in (-2.0, 0.0, 2.0):
+        k = [kappa_grid[ve, th] for ve in (5.0, 15.0, 25.0)]
+        assert k[1] > k[0] and k[1] > k[2], (th, k)
+        assert k[2] < k[1]
+
+
+def test_claim25_kappa_vs_theta_at_15V_interior_maximum_and_smaller_for_negative_theta(kappa_grid):
+    """At V_E = 15 V κ(θ) peaks inside [−2, 2] and κ(−2) < κ(2). (At V_E = 10 V this model gives the
+    opposite curvature, see claims.md; the paper does not state the V_E of Fig. 24b.)"""
+    k = [kappa_grid[15.0, th] for th in (-2.0, 0.0, 2.0)]
+    assert k[1] > k[0] and k[1] > k[2]
+    assert k[0] < k[2]
+
+
+def test_cli_temperature_stability_json(capsys):
+    code = run_cli(["temperature-stability", "--vd", "30", "--va", "10", "--theta", "0", "--t-step", "60",
+                    "--json"], add_subcommands)
+    assert code == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["temperature_K"] == [240.0, 300.0, 360.0]
+    assert data["change_at_240K"] == pytest.approx(-0.20, abs=0.01)
+    assert data["change_at_360K"] == pytest.approx(0.092, abs=0.01)
+    assert data["kappa"] > 0
+
+
+def test_out_of_domain_temperature_is_a_clear_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        run_cli(["temperature-stability", "--vd", "30", "--va", "10", "--t-min", "200"], add_subcommands)
+    assert exc.value.code == 1
+    assert "temperature" in capsys.readouterr().err
