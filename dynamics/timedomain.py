@@ -397,6 +397,7 @@ class SettleOptions:
     newton_every: int = 8
     rtol: float = 1e-11
     atol: float = 1e-13
+    kernel: str = "auto"
 
 
 def _scale(s: NDArray[np.float64]) -> float:
@@ -417,7 +418,7 @@ def _newton(law: ForceLaw, s0: NDArray[np.float64], Omega: float, opt: SettleOpt
         lanes = np.repeat(s[:, None], 5, axis=1)
         lanes[np.arange(4), np.arange(1, 5)] += delta
         run = propagate(law, lanes, Omega, method=opt.method, steps_per_period=opt.steps_per_period,
-                        rtol=opt.rtol, atol=opt.atol)
+                        rtol=opt.rtol, atol=opt.atol, kernel=opt.kernel)
         periods += 1
         if run.pulled_in.any():
             return None, run, math.inf, math.nan, periods
@@ -457,7 +458,7 @@ def _settle(law: ForceLaw, s0: NDArray[np.float64], Omega: float, opt: SettleOpt
     since_newton = 0
     while periods < opt.max_periods:
         run = propagate(law, s, Omega, method=opt.method, steps_per_period=opt.steps_per_period,
-                        rtol=opt.rtol, atol=opt.atol)
+                        rtol=opt.rtol, atol=opt.atol, kernel=opt.kernel)
         periods += 1
         since_newton += 1
         H = first_harmonic(run.samples[:, :, 0])
