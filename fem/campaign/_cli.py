@@ -21,7 +21,7 @@ from fem.campaign.errors import CampaignError, ConfigError
 
 __all__ = ["add_subcommands", "main"]
 
-_PROG = "gyro-fem campaign"
+_PROG = "python -m fem campaign"
 
 
 def add_subcommands(subparsers: argparse._SubParsersAction) -> None:

@@ -19,27 +19,16 @@ ROOT = Path(__file__).resolve().parents[2]
 QUICK = ROOT / "data" / "campaigns" / "quick.toml"
 CALIBRATION = ROOT / "data" / "calibration" / "zhang2022_theta0_T300.json"
 
-pytestmark = pytest.mark.skipif(not (hasattr(fem, "solve_flexure_system") and CALIBRATION.exists()),
-                                reason="the FEM (fem.solve_flexure_system and its calibration) is not in the tree yet")
 
 
-def _cli_main():
-    """`python -m fem` in-process once the FEM's CLI registers `campaign`; else the standalone one."""
-    try:
-        from fem._cli import main
-    except ImportError:
-        from fem.campaign._cli import main
+def _cli_main(argv: list[str]) -> int:
+    """`python -m fem ...` in-process (the FEM's CLI registers `campaign` through fem.campaign._cli)."""
+    from fem._cli import main
 
-        return lambda argv: main(argv[1:])
-    return main
+    return main(argv)
 
 
-def _campaign_cmd() -> list[str]:
-    try:
-        import fem._cli  # noqa: F401
-    except ImportError:
-        return [sys.executable, "-m", "fem.campaign"]
-    return [sys.executable, "-m", "fem", "campaign"]
+CAMPAIGN_CMD = [sys.executable, "-m", "fem", "campaign"]
 
 
 def _stiffness(path: Path) -> dict:
@@ -51,12 +40,12 @@ def _stiffness(path: Path) -> dict:
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("quick") / "out"
-    assert _cli_main()(["campaign", "run", str(QUICK), "--out", str(out), "--quiet"]) == 0
+    assert _cli_main(["campaign", "run", str(QUICK), "--out", str(out), "--quiet"]) == 0
     return out
 
 
 def test_quick_grid_runs_and_exports(quick_run):
-    status = json.loads(subprocess.run(_campaign_cmd() + ["status", str(quick_run), "--json"], check=True,
+    status = json.loads(subprocess.run(CAMPAIGN_CMD + ["status", str(quick_run), "--json"], check=True,
                                        capture_output=True, text=True).stdout)
     assert {k: status[k] for k in ("total", "done", "failed", "pending")} == {"total": 15, "done": 15, "failed": 0,
                                                                             "pending": 0}
@@ -93,7 +82,7 @@ def test_e_scaling_matches_explicit_fem_solves(tmp_path):
         cfg = write_config(tmp_path / mode, theta="[1.0]", temperature="[240.0, 360.0]", mode=mode, extra_model="")
         (cfg.parent / "calibration.json").write_bytes(CALIBRATION.read_bytes())
         out = tmp_path / f"out-{mode}"
-        assert _cli_main()(["campaign", "run", str(cfg), "--out", str(out), "--quiet"]) == 0
+        assert _cli_main(["campaign", "run", str(cfg), "--out", str(out), "--quiet"]) == 0
         with open(out / "forces.csv", newline="") as fh:
             rows[mode] = np.array([[float(v) for v in r.values()] for r in csv.DictReader(fh)])
     np.testing.assert_array_equal(rows["e_scaling"][:, :3], rows["explicit"][:, :3])
@@ -103,7 +92,7 @@ def test_e_scaling_matches_explicit_fem_solves(tmp_path):
 
 def test_sigkill_of_fem_campaign_run_then_resume(tmp_path, quick_run):
     out = tmp_path / "out"
-    cmd = _campaign_cmd() + ["run", str(QUICK), "--out", str(out), "--quiet"]
+    cmd = CAMPAIGN_CMD + ["run", str(QUICK), "--out", str(out), "--quiet"]
     before = kill_after_first_cases(cmd, out, min_cases=1)
     assert 1 <= len(before) < 15
     subprocess.run(cmd, check=True, timeout=300, capture_output=True)
@@ -119,7 +108,7 @@ def test_dask_scheduler_through_cli(tmp_path, quick_run):
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp",
                                   host="127.0.0.1", dashboard_address=None) as cluster:
         out = tmp_path / "out"
-        assert _cli_main()(["campaign", "run", str(cfg), "--out", str(out), "--quiet",
+        assert _cli_main(["campaign", "run", str(cfg), "--out", str(out), "--quiet",
                             "--scheduler", cluster.scheduler_address]) == 0
     k, ref = _stiffness(out), _stiffness(quick_run)
     assert sorted(k) == [(-2.0, 240.0), (-2.0, 300.0), (-2.0, 360.0)]

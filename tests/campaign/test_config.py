@@ -34,8 +34,6 @@ def test_shipped_configs_load():
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[2] / "data" / "campaigns"
-    if not (root.parent / "calibration" / "zhang2022_theta0_T300.json").exists():
-        pytest.skip("the FEM's calibration file is not committed yet")  # TODO(campaign): remove once it is
     paper = load_config(root / "paper.toml")
     assert (len(paper.theta_deg), len(paper.temperature_K), len(paper.displacement_m)) == (51, 13, 16)
     assert paper.n_cases * len(paper.displacement_m) == 10_608  # the paper's sweep size
