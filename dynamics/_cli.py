@@ -88,7 +88,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     model = build_model_from_args(args)
     omega = np.linspace(args.omega_from, args.omega_to, args.points)
     sweep = frequency_sweep(model, omega, direction=args.direction, method=args.method,
-                            steps_per_period=args.steps_per_period, force_law=args.force_law)
+                            steps_per_period=args.steps_per_period, force_law=args.force_law,
+                            initial_state=args.initial_state)
     data = sweep.to_dict()
     data["model"] = {k: v for k, v in model.to_dict().items() if k != "params"}
     if args.plot is not None:
@@ -98,7 +99,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                     args.plot)
         data["plot"] = str(args.plot)
     if args.json:
-        print(json.dumps(data, indent=2))
+        print(json.dumps(data, indent=2, allow_nan=False))
     else:
         print(f"{'Omega':>10} {'A_d_m':>12} {'A_s_m':>12}")
         for om, ad, as_ in zip(sweep.Omega, sweep.A_d_m, sweep.A_s_m):
@@ -160,6 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps-per-period", type=int, default=64, help="RK4 steps per period (default 64)")
     p.add_argument("--force-law", choices=("exact", "taylor"), default="exact",
                    help="electrostatic forces: exact eq. (19) or Taylor eq. (24) (default exact)")
+    p.add_argument("--initial-state", type=float, nargs=4, default=None, metavar=("X", "Y", "DX", "DY"),
+                   help="state [X, Y, X', Y'] at the first station (default rest); a sweep resumes from "
+                        "any station's 'state_at_phase0' of a previous --json output")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="also save a plot")
     p.set_defaults(func=_cmd_sweep)
@@ -185,4 +189,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except (DynamicsError, SurrogateError, OSError) as err:
         parser.exit(1, f"{parser.prog}: error: {err}\n")
+    except KeyboardInterrupt:
+        parser.exit(130, f"{parser.prog}: interrupted\n")
     return 1  # pragma: no cover - parser.exit raises

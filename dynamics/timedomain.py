@@ -636,6 +636,8 @@ def frequency_sweep(model: GyroscopeModel | NondimParams, Omega: Sequence[float]
         periods[i], settled[i], newton[i] = st.periods, st.settled, st.newton
         logger.debug("station %d/%d Omega=%.6f A_d=%.4g periods=%d newton=%s", i + 1, n, w, st.A_d,
                      st.periods, st.newton)
+        if (i + 1) % max(1, n // 10) == 0:
+            logger.info("sweep %s: %d/%d stations, Omega=%.6f, A_d=%.4g x0", direction, i + 1, n, w, st.A_d)
         if st.pulled_in:
             pull_in_Omega = float(w)
             logger.info("pull-in at Omega=%.6f after %d periods", w, st.periods)

@@ -161,3 +161,15 @@ def test_propagate_bad_input():
     with pytest.raises(ParameterError, match="Omega must be finite and > 0"):
         propagate(law, np.zeros(4), 0.0)
     assert math.isinf(ForceLaw(TABLE1.nondim, "harmonic").pull_in_threshold)
+
+
+@pytest.mark.slow
+def test_dop853_sweep_reproduces_rk4_sweep_through_the_jump():
+    # The whole sweep path (carried state, settling, jump) with the reference integrator.
+    m = GyroscopeModel(vd_V=30.0, va_V=20.0)
+    omega = np.linspace(1.0, 1.05, 16)
+    rk = frequency_sweep(m, omega, direction="up")
+    ref = frequency_sweep(m, omega, direction="up", method="dop853")
+    assert int(np.argmin(np.diff(rk.A_d_m))) == int(np.argmin(np.diff(ref.A_d_m)))
+    np.testing.assert_allclose(rk.A_d_m, ref.A_d_m, rtol=1e-3)
+    np.testing.assert_allclose(rk.A_s_m, ref.A_s_m, rtol=1e-3)
