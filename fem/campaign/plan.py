@@ -8,9 +8,12 @@ produces one case, in E-scaling mode the solve at 300 K produces every T of its 
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import importlib.metadata
 import inspect
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable
 
 from fem.campaign.config import REFERENCE_TEMPERATURE_K, CampaignConfig, canonical_json, sha256_hex
@@ -22,12 +25,26 @@ __all__ = ["CASE_KEY_SCHEMA", "CaseSpec", "SolveSpec", "Plan", "code_version", "
 CASE_KEY_SCHEMA = "gyrobeam/campaign-case-key"
 
 
+@functools.lru_cache(maxsize=1)
 def code_version() -> str:
-    """Version string of the installed distribution that computes the cases (part of every key)."""
+    """The code that computes the cases (part of every key): distribution version plus a fingerprint.
+
+    The fingerprint is the sha256 over the FEM's source files (``fem/**/*.py`` and packaged data,
+    except this ``fem/campaign`` subpackage), so any edit of the solver, even uncommitted, gives new
+    keys and a resumed campaign never mixes results of two solver versions.
+    """
     try:
-        return "gyrobeam " + importlib.metadata.version("gyrobeam")
+        version = importlib.metadata.version("gyrobeam")
     except importlib.metadata.PackageNotFoundError:  # pragma: no cover - running from an uninstalled tree
-        return "gyrobeam (not installed)"
+        version = "(not installed)"
+    fem_dir = Path(__file__).resolve().parent.parent
+    digest = hashlib.sha256()
+    for path in sorted(p for p in fem_dir.rglob("*") if p.suffix in (".py", ".json") and p.is_file()):
+        rel = path.relative_to(fem_dir).as_posix()
+        if rel.startswith("campaign/") or "__pycache__" in rel:
+            continue
+        digest.update(rel.encode() + b"\0" + path.read_bytes() + b"\0")
+    return f"gyrobeam {version} fem-source-sha256:{digest.hexdigest()[:16]}"
 
 
 @dataclass(frozen=True)

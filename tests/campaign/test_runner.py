@@ -198,3 +198,18 @@ def test_grid_value_refused_by_backend_before_any_work(tmp_path, fake_backend):
     with pytest.raises(ConfigError, match=r"'grid.theta_deg' value 6.0 is refused by the FEM: theta_deg must be"):
         run_campaign(cfg, tmp_path / "out", backend=fake_backend)
     assert not (tmp_path / "out").exists()
+
+
+def test_solver_code_change_gives_new_keys_and_refuses_resume(tmp_path, small_config, fake_backend, monkeypatch):
+    """An edited FEM must never be mixed into a campaign computed with the old one."""
+    import fem.campaign.plan as plan_mod
+
+    out = tmp_path / "out"
+    run_campaign(small_config, out, backend=fake_backend)
+    assert plan_mod.code_version().startswith("gyrobeam ") and "fem-source-sha256:" in plan_mod.code_version()
+    monkeypatch.setattr(plan_mod, "code_version", lambda: "gyrobeam 0.1.0 fem-source-sha256:edited")
+    with pytest.raises(StoreConflictError, match="planned with other case keys"):
+        run_campaign(small_config, out, backend=fake_backend)
+    run_campaign(small_config, tmp_path / "new", backend=fake_backend)
+    old = {p.name for p in (out / "cases").iterdir()}
+    assert old.isdisjoint(p.name for p in (tmp_path / "new" / "cases").iterdir())
