@@ -113,3 +113,13 @@ def test_dask_scheduler_through_cli(tmp_path, quick_run):
     k, ref = _stiffness(out), _stiffness(quick_run)
     assert sorted(k) == [(-2.0, 240.0), (-2.0, 300.0), (-2.0, 360.0)]
     assert all(k[c] == ref[c] for c in k)  # bit-identical to the serial run of the same case
+
+
+def test_angle_outside_the_geometry_is_refused_before_any_work(tmp_path, capsys):
+    cfg = write_config(tmp_path, theta="[0.0, 6.0]", extra_model="")
+    (cfg.parent / "calibration.json").write_bytes(CALIBRATION.read_bytes())
+    out = tmp_path / "out"
+    assert _cli_main(["campaign", "run", str(cfg), "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("python -m fem campaign: error:") and "'grid.theta_deg' value 6.0 is refused" in err
+    assert err.count("\n") == 1 and not out.exists()
