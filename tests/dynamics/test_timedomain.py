@@ -119,15 +119,40 @@ def test_newton_acceleration_matches_plain_marching():
     np.testing.assert_allclose(fast.A_s_m, slow.A_s_m, rtol=1e-4)
 
 
-def test_pull_in_is_a_terminal_event_of_the_sweep():
-    # (40, 40) V: the upward sweep pulls in near Ω ≈ 1.05; the downward one stays on the lower branch.
+@pytest.fixture(scope="module")
+def pull_in_case():
     m = GyroscopeModel(vd_V=40.0, va_V=40.0)
     omega = np.linspace(0.98, 1.08, 51)
-    up = frequency_sweep(m, omega, direction="up")
+    return m, omega, frequency_sweep(m, omega, direction="up")
+
+
+def test_pull_in_is_a_terminal_event_of_the_sweep(pull_in_case):
+    # (40, 40) V: the upward sweep pulls in near Ω ≈ 1.05 (§(c)7 found 1.052); the downward one stays
+    # on the lower branch.
+    m, omega, up = pull_in_case
     assert up.pulled_in and 1.04 < up.pull_in_Omega < 1.06
     k = int(np.flatnonzero(up.Omega == up.pull_in_Omega)[0])
     assert np.all(np.isnan(up.A_d_m[k:])) and np.all(np.isfinite(up.A_d_m[:k]))
     assert not frequency_sweep(m, omega, direction="down").pulled_in
+
+
+def test_crossing_the_barrier_peak_leads_to_contact(pull_in_case):
+    # The event threshold X_p is the static barrier peak. From the last settled state, DOP853 with
+    # the threshold moved to near contact (|X| = 0.9999) must stop in the same period, a few
+    # hundredths of a radian later: crossing X_p is terminal.
+    m, _, up = pull_in_case
+    k = int(np.flatnonzero(up.Omega == up.pull_in_Omega)[0])
+    hits = []
+    for thr in (up.meta["pull_in_threshold"], 0.9999):
+        law = ForceLaw(m.nondim, pull_in_threshold=thr)
+        state = up.state[k - 1]
+        for period in range(200):
+            run = propagate(law, state, up.Omega[k], method="dop853", rtol=1e-10, atol=1e-12)
+            if run.pulled_in[0]:
+                hits.append(2 * np.pi * period + run.pull_in_phase_rad[0])
+                break
+            state = run.state[:, 0]
+    assert len(hits) == 2 and 0 < hits[1] - hits[0] < 0.2
 
 
 @pytest.mark.parametrize("method", ["rk4", "dop853"])
