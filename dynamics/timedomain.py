@@ -35,8 +35,8 @@ from dynamics.errors import ConvergenceWarning, NoBarrierError, ParameterError
 from dynamics.model import GyroscopeModel, NondimParams
 from dynamics.pullin import pull_in_point
 
-__all__ = ["ForceLaw", "propagate", "PeriodRun", "SteadyState", "steady_state", "SweepResponse",
-           "frequency_sweep", "first_harmonic", "duffing_amplitude", "METHODS", "FORCE_LAWS"]
+__all__ = ["ForceLaw", "propagate", "PeriodRun", "SettleOptions", "SteadyState", "steady_state",
+           "SweepResponse", "frequency_sweep", "first_harmonic", "duffing_amplitude", "METHODS", "FORCE_LAWS"]
 
 logger = logging.getLogger(__name__)
 
@@ -502,14 +502,30 @@ def _law_for(model: GyroscopeModel | NondimParams, force_law: str, harmonic_forc
 
 
 def _options(**kw: Any) -> SettleOptions:
+    known = sorted(SettleOptions.__dataclass_fields__)
+    unknown = sorted(set(kw) - set(known))
+    if unknown:
+        raise ParameterError(f"Unknown option(s) {unknown}; known: {known}.")
     opt = SettleOptions(**kw)
     if opt.method not in METHODS:
         raise ParameterError(f"method must be one of {METHODS}; got {opt.method!r}.")
     if not (opt.settle_tol > 0 and math.isfinite(opt.settle_tol)):
         raise ParameterError(f"settle_tol must be finite and > 0; got {opt.settle_tol!r}.")
+    if not (isinstance(opt.steps_per_period, int) and opt.steps_per_period >= 8):
+        raise ParameterError(f"steps_per_period must be an int >= 8; got {opt.steps_per_period!r}.")
     if not (isinstance(opt.max_periods, int) and opt.max_periods >= 2):
         raise ParameterError(f"max_periods must be an int >= 2; got {opt.max_periods!r}.")
     return opt
+
+
+def _initial(initial_state: ArrayLike | None) -> NDArray[np.float64]:
+    if initial_state is None:
+        return np.zeros(4)
+    s = np.asarray(initial_state, dtype=float)
+    if s.shape != (4,) or not np.all(np.isfinite(s)) or np.abs(s[:2]).max() >= 1.0:
+        raise ParameterError(f"initial_state must be 4 finite numbers [X, Y, X', Y'] with |X|, |Y| < 1; "
+                             f"got {initial_state!r}.")
+    return s
 
 
 def steady_state(model: GyroscopeModel | NondimParams, Omega: float, *,
@@ -525,8 +541,7 @@ def steady_state(model: GyroscopeModel | NondimParams, Omega: float, *,
     om = float(Omega)
     if not (math.isfinite(om) and om > 0):
         raise ParameterError(f"Omega must be finite and > 0; got {Omega!r}.")
-    s0 = np.zeros(4) if initial_state is None else np.asarray(initial_state, dtype=float).reshape(4)
-    return _settle(law, s0, om, opt)
+    return _settle(law, _initial(initial_state), om, opt)
 
 
 @dataclass(frozen=True)
@@ -623,7 +638,7 @@ def frequency_sweep(model: GyroscopeModel | NondimParams, Omega: Sequence[float]
     law = _law_for(model, force_law, harmonic_force)
     opt = _options(**options)
     p = law.p
-    s = np.zeros(4) if initial_state is None else np.asarray(initial_state, dtype=float).reshape(4)
+    s = _initial(initial_state)
     n = om.size
     H = np.full((n, 2), np.nan, dtype=complex)
     settled = np.zeros(n, dtype=bool)

@@ -169,6 +169,10 @@ def test_pull_in_event_from_outward_state(method):
     ({"method": "euler"}, "method must be one of"),
     ({"force_law": "magic"}, "force_law must be one of"),
     ({"settle_tol": 0.0}, "settle_tol"),
+    ({"steps_per_period": 2}, "steps_per_period"),
+    ({"settle_tolerance": 1e-3}, "Unknown option"),
+    ({"initial_state": [0.0, 0.0, 1.0]}, "initial_state must be 4 finite numbers"),
+    ({"initial_state": [1.2, 0.0, 0.0, 0.0]}, "initial_state"),
 ])
 def test_sweep_bad_input(kwargs, match):
     args = {"Omega": [0.99, 1.0]} | kwargs
