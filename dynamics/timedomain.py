@@ -550,7 +550,10 @@ class SweepResponse:
 
     ``Omega`` non-dim frequency, ``omega_rad_per_s`` = Ω·ω_x, ``A_d_m``/``A_s_m`` first-harmonic drive
     and sense amplitudes in metres (NaN after pull-in), ``pulled_in`` whether the sweep ended in
-    pull-in, ``pull_in_Omega`` the station where it did (None otherwise).
+    pull-in, ``pull_in_Omega`` the station where it did (None otherwise); ``state`` (n, 4) the settled
+    [X, Y, X', Y'] at φ ≡ 0 per station (a sweep can be continued from any of them); ``floquet_max``
+    the largest Floquet-multiplier modulus where Newton computed it (< 1: stable), else NaN;
+    ``periods`` period-map evaluations per station (a Newton iteration counts one).
     """
 
     direction: str
@@ -563,6 +566,7 @@ class SweepResponse:
     settled: NDArray[np.bool_]
     periods: NDArray[np.int64]
     newton: NDArray[np.bool_]
+    floquet_max: NDArray[np.float64]
     state: NDArray[np.float64]
     pulled_in: bool
     pull_in_Omega: float | None
@@ -590,7 +594,7 @@ class SweepResponse:
             "A_d_m": clean(self.A_d_m), "A_s_m": clean(self.A_s_m),
             "phase_d_rad": clean(self.phase_d_rad), "phase_s_rad": clean(self.phase_s_rad),
             "settled": self.settled.tolist(), "periods": self.periods.tolist(),
-            "newton": self.newton.tolist(),
+            "newton": self.newton.tolist(), "floquet_max": clean(self.floquet_max),
             "state_at_phase0": [clean(row) for row in self.state], "pulled_in": self.pulled_in,
             "pull_in_Omega": self.pull_in_Omega, "method": self.method, "force_law": self.force_law,
             "steps_per_period": self.steps_per_period, "x0_m": self.x0_m, **self.meta,
@@ -645,10 +649,11 @@ def frequency_sweep(model: GyroscopeModel | NondimParams, Omega: Sequence[float]
     periods = np.zeros(n, dtype=np.int64)
     newton = np.zeros(n, dtype=bool)
     states = np.full((n, 4), np.nan)
+    floquet = np.full(n, np.nan)
     pull_in_Omega = None
     for i, w in enumerate(om):
         st = _settle(law, s, float(w), opt)
-        periods[i], settled[i], newton[i] = st.periods, st.settled, st.newton
+        periods[i], settled[i], newton[i], floquet[i] = st.periods, st.settled, st.newton, st.floquet_max
         logger.debug("station %d/%d Omega=%.6f A_d=%.4g periods=%d newton=%s", i + 1, n, w, st.A_d,
                      st.periods, st.newton)
         if (i + 1) % max(1, n // 10) == 0:
@@ -664,7 +669,7 @@ def frequency_sweep(model: GyroscopeModel | NondimParams, Omega: Sequence[float]
         direction=direction, Omega=om, omega_rad_per_s=om * p.omega_x_rad_per_s,
         A_d_m=np.abs(H[:, 0]) * x0, A_s_m=np.abs(H[:, 1]) * x0,
         phase_d_rad=np.angle(H[:, 0]), phase_s_rad=np.angle(H[:, 1]), settled=settled, periods=periods,
-        newton=newton, state=states, pulled_in=pull_in_Omega is not None, pull_in_Omega=pull_in_Omega,
+        newton=newton, floquet_max=floquet, state=states, pulled_in=pull_in_Omega is not None, pull_in_Omega=pull_in_Omega,
         method=opt.method, force_law=force_law, steps_per_period=opt.steps_per_period, x0_m=x0,
         meta={"pull_in_threshold": law.pull_in_threshold if math.isfinite(law.pull_in_threshold) else None,
               "settle_tol": opt.settle_tol, "accelerate": opt.accelerate})
