@@ -35,7 +35,7 @@ from dynamics.pullin import pull_in_point
 from dynamics.slowflow import FORCE_MODELS, SlowFlow
 
 __all__ = ["QuasiStaticSweep", "SensitivityResult", "slowflow_sweep", "sensitivity", "fit_sensitivity",
-           "coriolis_gain_per_rate", "add_subcommands", "DEFAULT_RATES_RAD_PER_S", "DEFAULT_OMEGA_STEP"]
+           "coriolis_gain_per_rate", "sense_at_drive_state", "add_subcommands", "DEFAULT_RATES_RAD_PER_S", "DEFAULT_OMEGA_STEP"]
 
 log = logging.getLogger(__name__)
 Array = NDArray[np.float64]
@@ -98,12 +98,13 @@ def _integrate_pair(flow: SlowFlow, z: Array, sigma: float, rows: slice, a_lim: 
     chunk = 40.0 / xi                                   # ~20 slow-time constants 2/ξ
     out = z.copy()
     for _ in range(60):
-        sol = solve_ivp(rhs, (0.0, chunk), y, method="LSODA", rtol=1e-9, atol=1e-12, events=hit)
+        # loose tolerances are enough to reach the attractor's basin; Newton polishes the end state
+        sol = solve_ivp(rhs, (0.0, chunk), y, method="RK45", rtol=1e-6, atol=1e-9, events=hit)
         if sol.status == 1:
             return None
         y = sol.y[:, -1]
         out[rows] = y
-        if float(np.max(np.abs(rhs(0.0, y)))) < 1e-7:
+        if float(np.max(np.abs(rhs(0.0, y)))) < 1e-5:
             polished = _newton_pair(flow, out, sigma, rows, a_lim)
             if polished is not None and math.hypot(*(polished[rows] - y)) < 1e-3:
                 return polished
@@ -365,9 +366,32 @@ def sensitivity(model: GyroscopeModel, *, Omega: float = 1.0,
                                  S_m_per_rad_s=None, nonlinearity=None, success=False,
                                  message=f"drive pulled in at Omega={drive.pull_in_Omega:.5f} on the "
                                          f"{direction} sweep to the working frequency", drive_jumped=True)
-    z = drive.z[-1].copy()
+    return sense_at_drive_state(model, drive.z[-1], Omega=Omega, omega_z_rad_per_s=rates,
+                                direction=direction, force_model=force_model,
+                                amplitude_limit=drive.amplitude_limit,
+                                drive_jumped=bool(drive.jumped.any()))
+
+
+def sense_at_drive_state(model: GyroscopeModel, drive_state: ArrayLike, *, Omega: float,
+                         omega_z_rad_per_s: ArrayLike = DEFAULT_RATES_RAD_PER_S, direction: str = "up",
+                         force_model: str = "taylor", amplitude_limit: float | None = None,
+                         drive_jumped: bool = False) -> SensitivityResult:
+    """Sense response versus rate for a given drive steady state (p1, q1[, …]) at Ω; S and δ_NL.
+
+    The sense pair is continued in ω_z from ω_z = 0 (A2 = 0 exactly) through the rate grid.
+    """
+    rates = _check_rates(omega_z_rad_per_s)
+    p = model.nondim.replace(G=0.0)
+    z = np.zeros(4)
+    z[:2] = np.asarray(drive_state, dtype=float).ravel()[:2]
+    common = dict(theta_deg=model.theta_deg, temperature_K=model.temperature_K, vd_V=model.vd_V,
+                  va_V=model.va_V, Omega=float(Omega),
+                  drive_omega_rad_per_s=float(Omega * model.omega_x_rad_per_s), omega_z_rad_per_s=rates,
+                  direction=direction, force_model=force_model, surrogate=model.stiffness_ref,
+                  drive_jumped=drive_jumped)
+    A_d_m = float(math.hypot(z[0], z[1]) * p.x0_m)
     g_rate = coriolis_gain_per_rate(model)
-    a_lim = drive.amplitude_limit
+    a_lim = _amplitude_limit(p, amplitude_limit)
     sigma = float(Omega**2 - 1.0)
     amps = np.full(rates.size, np.nan)
     message = "ok"
@@ -387,13 +411,11 @@ def sensitivity(model: GyroscopeModel, *, Omega: float = 1.0,
         z, rate_prev = z_new, float(w)
         amps[i] = math.hypot(z[2], z[3]) * p.x0_m
     if not np.all(np.isfinite(amps)):
-        return SensitivityResult(**common, A_s_m=amps, A_d_m=float(drive.A_d_m[-1]), S_m_per_rad_s=None,
-                                 nonlinearity=None, success=False, message=message,
-                                 drive_jumped=bool(drive.jumped.any()))
+        return SensitivityResult(**common, A_s_m=amps, A_d_m=A_d_m, S_m_per_rad_s=None, nonlinearity=None,
+                                 success=False, message=message)
     S, dnl = fit_sensitivity(rates, amps)
-    return SensitivityResult(**common, A_s_m=amps, A_d_m=float(drive.A_d_m[-1]), S_m_per_rad_s=S,
-                             nonlinearity=dnl, success=True, message=message,
-                             drive_jumped=bool(drive.jumped.any()))
+    return SensitivityResult(**common, A_s_m=amps, A_d_m=A_d_m, S_m_per_rad_s=S, nonlinearity=dnl,
+                             success=True, message=message)
 
 
 # ---------------------------------------------------------------------------------------------------
