@@ -202,3 +202,11 @@ def test_dop853_sweep_reproduces_rk4_sweep_through_the_jump():
     assert int(np.argmin(np.diff(rk.A_d_m))) == int(np.argmin(np.diff(ref.A_d_m)))
     np.testing.assert_allclose(rk.A_d_m, ref.A_d_m, rtol=1e-3)
     np.testing.assert_allclose(rk.A_s_m, ref.A_s_m, rtol=1e-3)
+
+
+def test_floquet_multipliers_of_the_weakly_forced_system():
+    # Linear damped oscillators: every multiplier has modulus exp(−(ξ/2)·2π/Ω) = exp(−ξπ/Ω).
+    m = GyroscopeModel(vd_V=1.0, va_V=0.01)
+    sw = frequency_sweep(m, [0.98, 1.0, 1.02])
+    assert sw.newton.all()
+    np.testing.assert_allclose(sw.floquet_max, np.exp(-m.nondim.xi * np.pi / sw.Omega), rtol=1e-5)
