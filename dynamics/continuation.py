@@ -248,7 +248,9 @@ class ResponseBranch:
 
     @property
     def A_s(self) -> Array:
-        """Sense amplitude A2 (units of x0)."""
+        """Sense amplitude A2 (units of x0); NaN for a drive-only response."""
+        if self.z.shape[1] < 4:
+            return np.full(len(self.sigma), np.nan)
         return np.hypot(self.z[:, 2], self.z[:, 3])
 
 
@@ -288,10 +290,12 @@ class FrequencyResponse:
             "force_model": self.force_model, "omega_range": list(self.omega_range),
             "pull_in_amplitude_m": self.amplitude_limit * x0,
             "branches": [{"Omega": b.Omega.tolist(), "A_d_m": (b.A_d * x0).tolist(),
-                          "A_s_m": (b.A_s * x0).tolist(), "stable": b.stable.tolist(),
+                          "A_s_m": (b.A_s * x0).tolist() if b.z.shape[1] == 4 else None,
+                          "stable": b.stable.tolist(),
                           "ends": list(b.end_reasons)} for b in self.branches],
             "folds": [{"Omega": f.Omega, "A_d_m": float(np.hypot(*f.z[:2]) * x0),
-                       "A_s_m": float(np.hypot(*f.z[2:]) * x0), "kind": f.kind, "branch": f.branch}
+                       "A_s_m": float(np.hypot(*f.z[2:]) * x0) if len(f.z) == 4 else None,
+                       "kind": f.kind, "branch": f.branch}
                       for f in self.folds],
             "hopf_Omega": list(self.hopf_Omega),
             "success": self.success, "message": self.message,
@@ -302,15 +306,20 @@ class _ResponseProblem:
     """S(z, σ) = 0 with pull-in and window boundaries, for :func:`pseudo_arclength`."""
 
     def __init__(self, flow: SlowFlow, sigma_range: tuple[float, float], a_lim: float,
-                 opts: ContinuationOptions) -> None:
+                 opts: ContinuationOptions, sense: bool) -> None:
         self.flow, self.sigma_range, self.a_lim, self.opts = flow, sigma_range, a_lim, opts
+        self.n = 4 if sense else 2
 
     def fun(self, y: Array) -> tuple[Array, Array]:
-        S, J = self.flow.derivatives(y[:4], y[4], order=1)
+        if self.n == 2:
+            S, J = self.flow.drive_derivatives(y[:2], y[2], order=1)
+        else:
+            S, J = self.flow.derivatives(y[:4], y[4], order=1)
         return S, J
 
     def amplitude(self, y: Array) -> float:
-        return max(math.hypot(y[0], y[1]), math.hypot(y[2], y[3]))
+        a = math.hypot(y[0], y[1])
+        return a if self.n == 2 else max(a, math.hypot(y[2], y[3]))
 
     def stop(self, y0: Array, t0: Array, y1: Array, t1: Array) -> tuple[str, Array, Array] | None:
         lo, hi = self.sigma_range
@@ -319,8 +328,8 @@ class _ResponseProblem:
             p = locate_zero(self.fun, y0, t0, ds, lambda y, t: self.amplitude(y) - self.a_lim, self.opts)
             return ("pull-in", *(p if p is not None else (y1, t1)))
         for bound, name in ((lo, "omega-min"), (hi, "omega-max")):
-            if (y1[4] - bound) * (y0[4] - bound) < 0 or y1[4] == bound:
-                p = locate_zero(self.fun, y0, t0, ds, lambda y, t, b=bound: y[4] - b, self.opts)
+            if (y1[-1] - bound) * (y0[-1] - bound) < 0 or y1[-1] == bound:
+                p = locate_zero(self.fun, y0, t0, ds, lambda y, t, b=bound: y[-1] - b, self.opts)
                 return (name, *(p if p is not None else (y1, t1)))
         return None
 
@@ -328,8 +337,8 @@ class _ResponseProblem:
         """Newton in z at fixed σ (damped to steps of 0.1 in amplitude)."""
         z = z0.copy()
         for _ in range(max_iter):
-            S, J = self.flow.derivatives(z, sigma, order=1)
-            dz = np.linalg.solve(J[:, :4], -S)
+            S, J = self.fun(np.append(z, sigma))
+            dz = np.linalg.solve(J[:, :-1], -S)
             step = np.max(np.abs(dz))
             z = z + dz * min(1.0, 0.1 / step) if step > 0 else z
             if not np.all(np.isfinite(z)) or self.amplitude(np.append(z, sigma)) >= 1.0:
@@ -388,7 +397,12 @@ def _branch_distance(branches: list[ResponseBranch], z: Array, sigma: float) -> 
 
 
 def _stability(flow: SlowFlow, sigma: Array, z: Array) -> tuple[NDArray[np.bool_], NDArray[np.int64], Array]:
-    J = flow.derivatives(z, sigma, order=1)[1][:, :, :4] / np.sqrt(1.0 + sigma)[:, None, None]
+    """Stable flags, unstable-eigenvalue counts and eigenvalues of the slow-flow Jacobian S_z/Ω."""
+    if z.shape[1] == 2:
+        J = flow.drive_derivatives(z, sigma, order=1)[1][:, :, :2]
+    else:
+        J = flow.derivatives(z, sigma, order=1)[1][:, :, :4]
+    J = J / np.sqrt(1.0 + sigma)[:, None, None]
     ev = np.linalg.eigvals(J)
     n_unst = np.sum(ev.real > 0, axis=1)
     return n_unst == 0, n_unst, ev
@@ -396,8 +410,8 @@ def _stability(flow: SlowFlow, sigma: Array, z: Array) -> tuple[NDArray[np.bool_
 
 def frequency_response(params: Any, *, omega_range: tuple[float, float] = (0.9, 1.15),
                        force_model: str = "taylor", amplitude_limit: float | None = None,
-                       multistart: bool = True, options: ContinuationOptions | None = None,
-                       n_nodes: int = 64) -> FrequencyResponse:
+                       multistart: bool = True, sense: bool = True,
+                       options: ContinuationOptions | None = None, n_nodes: int = 64) -> FrequencyResponse:
     """Drive and sense steady-state amplitudes versus Ω by continuation of the slow flow.
 
     Parameters
@@ -413,6 +427,9 @@ def frequency_response(params: Any, *, omega_range: tuple[float, float] = (0.9, 
         (:func:`dynamics.pullin.pull_in_point`).
     multistart : bool
         Search a grid of states for branches not connected to the small-amplitude one.
+    sense : bool
+        Continue drive and sense together (4 unknowns); False follows the drive pair alone (it does
+        not depend on the sense) and leaves the sense amplitudes NaN.
 
     Returns
     -------
@@ -435,7 +452,8 @@ def frequency_response(params: Any, *, omega_range: tuple[float, float] = (0.9, 
     if not (0 < a_lim <= 1):
         raise DynamicsError(f"amplitude_limit must be in (0, 1] (units of x0); got {amplitude_limit!r}.")
     sig_rng = (lo**2 - 1.0, hi**2 - 1.0)
-    prob = _ResponseProblem(flow, sig_rng, a_lim, opts)
+    prob = _ResponseProblem(flow, sig_rng, a_lim, opts, sense)
+    n = prob.n
     branches: list[ResponseBranch] = []
     folds: list[Fold] = []
     hopf: list[float] = []
@@ -443,10 +461,10 @@ def frequency_response(params: Any, *, omega_range: tuple[float, float] = (0.9, 
     def add_branch(y0: Array, both_ways: bool, start_reason: str) -> None:
         parts = []
         for sign in ((+1.0, -1.0) if both_ways else (+1.0,)):
-            t0 = np.zeros(5)
-            t0[4] = sign
-            if not both_ways and y0[4] > 0.5 * (sig_rng[0] + sig_rng[1]):
-                t0[4] = -1.0
+            t0 = np.zeros(n + 1)
+            t0[-1] = sign
+            if not both_ways and y0[-1] > 0.5 * (sig_rng[0] + sig_rng[1]):
+                t0[-1] = -1.0
             parts.append(pseudo_arclength(prob.fun, y0, t0, opts, prob.stop, closable=both_ways))
             if parts[-1].reason == "closed":
                 break
@@ -458,20 +476,22 @@ def frequency_response(params: Any, *, omega_range: tuple[float, float] = (0.9, 
             ys, ts = parts[0].y, parts[0].t
             reasons = (parts[0].reason if parts[0].reason == "closed" else start_reason, parts[0].reason)
         Y, T = np.array(ys), np.array(ts)
-        stable, n_unst, ev = _stability(flow, Y[:, 4], Y[:, :4])
+        stable, n_unst, ev = _stability(flow, Y[:, -1], Y[:, :-1])
         k = len(branches)
-        branches.append(ResponseBranch(Y[:, 4], Y[:, :4], stable, n_unst, reasons))
-        for i in np.nonzero(T[:-1, 4] * T[1:, 4] < 0)[0]:
+        branches.append(ResponseBranch(Y[:, -1], Y[:, :-1], stable, n_unst, reasons))
+        for i in np.nonzero(T[:-1, -1] * T[1:, -1] < 0)[0]:
             p = locate_zero(prob.fun, Y[i], T[i], float(np.linalg.norm(Y[i + 1] - Y[i])) * 1.02,
-                            lambda y, t: t[4], opts)
+                            lambda y, t: t[-1], opts)
             if p is None:
                 continue
             yf = p[0]
-            J = flow.derivatives(yf[:4], yf[4])[1]
-            sv_d = np.linalg.svd(J[:2, :2], compute_uv=False)
-            sv_s = np.linalg.svd(J[2:4, 2:4], compute_uv=False)
-            kind = "drive" if sv_d[-1] / sv_d[0] < sv_s[-1] / sv_s[0] else "sense"
-            folds.append(Fold(float(yf[4]), yf[:4].copy(), kind, k))
+            kind = "drive"
+            if n == 4:
+                J = flow.derivatives(yf[:4], yf[4])[1]
+                sv_d = np.linalg.svd(J[:2, :2], compute_uv=False)
+                sv_s = np.linalg.svd(J[2:4, 2:4], compute_uv=False)
+                kind = "drive" if sv_d[-1] / sv_d[0] < sv_s[-1] / sv_s[0] else "sense"
+            folds.append(Fold(float(yf[-1]), yf[:-1].copy(), kind, k))
         im = np.abs(ev.imag) > 1e-12 * np.abs(ev).max()
         n_c = np.sum((ev.real > 0) & im, axis=1)
         for i in np.nonzero(np.diff(n_c) != 0)[0]:
@@ -479,7 +499,7 @@ def frequency_response(params: Any, *, omega_range: tuple[float, float] = (0.9, 
 
     # 1) the branch through the small-amplitude solution at the low end, then the high end
     for sigma_end, reason in ((sig_rng[0], "omega-min"), (sig_rng[1], "omega-max")):
-        z0 = prob.solve_at(np.zeros(4), sigma_end)
+        z0 = prob.solve_at(np.zeros(n), sigma_end)
         if z0 is None:
             raise ContinuationError(f"No steady state found at Omega={math.sqrt(1 + sigma_end):.4f} from "
                                     "rest; narrow omega_range.")
@@ -514,6 +534,13 @@ def _multistart(flow: SlowFlow, prob: _ResponseProblem, branches: list[ResponseB
     keys = np.round(np.column_stack([S, z_d[:, :2]]), 7)
     _, first = np.unique(keys, axis=0, return_index=True)
     S, z_d = S[first], z_d[first]
+    if prob.n == 2:
+        for i in range(len(S)):
+            if _branch_distance(branches, z_d[i, :2], S[i]) > 2e-3:
+                log.info("multistart: new drive branch at Omega=%.4f A1=%.3f", math.sqrt(1 + S[i]),
+                         math.hypot(z_d[i, 0], z_d[i, 1]))
+                add_branch(np.append(z_d[i, :2], S[i]), True, "multistart")
+        return
     # sense multistart on each drive solution: start from rest and from a grid of amplitudes/phases
     n_s = 1 + 3 * 3
     S2 = np.repeat(S, n_s)

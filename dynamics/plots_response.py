@@ -42,7 +42,8 @@ def response_plot(response: Any, sweeps: Sequence[Any] = (), title: str | None =
                         label=f"branch {k} ({'stable' if style == '-' else 'unstable'})")
     for f in response.folds:
         axes[0].plot(f.Omega, np.hypot(*f.z[:2]) * x0_um, "ko", ms=4)
-        axes[1].plot(f.Omega, np.hypot(*f.z[2:]) * x0_um, "ko", ms=4)
+        if len(f.z) == 4:
+            axes[1].plot(f.Omega, np.hypot(*f.z[2:]) * x0_um, "ko", ms=4)
     markers = {"up": ">", "down": "<"}
     for s in sweeps:
         axes[0].plot(s.Omega, s.A_d_m * 1e6, markers.get(s.direction, "x"), ms=3, color="0.3",

@@ -1,0 +1,398 @@
+"""Transition sets B, H and DL of the drive slow flow in the V_D–V_A plane (paper Sec. 4.1, eqs. 29–32).
+
+With u = (p1, q1) (Cartesian form of (A1, θ1), see :mod:`dynamics.slowflow`), λ = σ and
+G(u, λ; V_D, V_A) = Ω·u' (the drive slow flow), each set is the projection onto (V_D, V_A) of the
+solutions of an extended system, solved by Newton and continued in V_D by pseudo-arclength:
+
+* **H** (hysteresis, eq. 31): G = 0, det G_u = 0, ψᵀ G_uu[v, v] = 0 with G_u v = 0 and ψᵀ G_u = 0,
+  v = (−G1v, G1u), ψ = (G2u, −G1u) (equations.md §(c)14). Unknowns (p1, q1, σ, V_A) at each V_D.
+* **B** (bifurcation, eq. 30): G = 0, det G_u = 0 and rank [G_u | G_λ] < 2 (the minor of G_λ with the
+  larger column of G_u; eq. 30 uses the first column, which can vanish in Cartesian coordinates).
+* **DL** (double limit, eq. 32): two distinct folds Z1 ≠ Z2 at one σ: G(Z_i) = 0, det G_u(Z_i) = 0.
+  Unknowns (Z1, Z2, σ, V_A).
+
+These conditions are invariant under the change from the paper's (A1, θ1) to (p1, q1) and under
+using θ1' or A1θ1' (§(c)20): at a zero of G the Jacobians differ by non-singular factors.
+G, G_u and G_uu are exact quadratures (:class:`dynamics.slowflow.SlowFlow`); the Jacobian of the
+extended system is a central difference of these exact quantities.
+
+Seeds come from the region classifier (:mod:`dynamics.regions`) along the ray V_A = V_D: where the
+region changes (A|B → H, B|C → B, C|D → DL) the threshold is bisected and the response there gives
+the initial guess. The drive does not depend on the sense, so G is the drive pair alone.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dynamics.continuation import (ContinuationOptions, FrequencyResponse, _correct, frequency_response,
+                                   locate_zero, pseudo_arclength)
+from dynamics.errors import DynamicsError
+from dynamics.pullin import pull_in_point
+from dynamics.regions import DEFAULT_WINDOW, region_from_response
+from dynamics.slowflow import SlowFlow
+
+__all__ = ["TRANSITION_KINDS", "TransitionCurve", "TransitionSets", "ExtendedSystem", "transition_sets",
+           "add_subcommands"]
+
+log = logging.getLogger(__name__)
+Array = NDArray[np.float64]
+
+#: The three sets and the region boundary each one is (Fig. 12).
+TRANSITION_KINDS = {"H": "A|B (hysteresis: fold pair born at a cusp)",
+                    "B": "B|C (bifurcation: the response curve pinches into two)",
+                    "DL": "C|D (double limit: the two curves' folds at one frequency)"}
+_VSCALE = 10.0          # voltages enter the unknowns in units of 10 V
+_TRANSITION_OPTIONS = ContinuationOptions(ds_initial=0.02, ds_min=1e-6, ds_max=0.12, max_steps=600,
+                                          newton_tol=1e-9, newton_max_iter=10, max_turn_rad=0.35)
+
+
+class ExtendedSystem:
+    """Residual Φ(w) of one transition set; w = (x, V_A/10 V, V_D/10 V).
+
+    x = (p1, q1, σ) for "H" and "B", (p1, q1, p1', q1', σ) for "DL". `params` is the model at a
+    reference V_D (``vd_ref_V``); other voltages rescale E ∝ V_D² and set β = V_A/V_D.
+    """
+
+    def __init__(self, kind: str, params: Any, vd_ref_V: float, force_model: str = "taylor") -> None:
+        if kind not in TRANSITION_KINDS:
+            raise DynamicsError(f"transition set must be one of {list(TRANSITION_KINDS)}; got {kind!r}.")
+        self.kind, self.params, self.vd_ref, self.force_model = kind, params, float(vd_ref_V), force_model
+        self.n = 6 if kind == "DL" else 4
+        self.xi = float(params.xi)
+
+    def params_at(self, vd_V: float, va_V: float) -> Any:
+        return self.params.replace(E=self.params.E * (vd_V / self.vd_ref) ** 2, beta=va_V / vd_V)
+
+    def residual(self, w: Array) -> Array:
+        va, vd = w[-2] * _VSCALE, w[-1] * _VSCALE
+        if not (vd > 0 and np.all(np.isfinite(w))):
+            return np.full(self.n, np.nan)
+        flow = SlowFlow(self.params_at(vd, va), self.force_model)
+        xi = self.xi
+        if self.kind == "DL":
+            pq = np.array([w[0:2], w[2:4]])
+            S, J = flow.drive_derivatives(pq, w[4], order=1)
+            det = J[:, 0, 0] * J[:, 1, 1] - J[:, 0, 1] * J[:, 1, 0]
+            return np.concatenate([S[0] / xi, [det[0] / xi**2], S[1] / xi, [det[1] / xi**2]])
+        S, J, H = flow.drive_derivatives(w[:2], w[2], order=2)
+        a, b, c, d = J[0, 0], J[0, 1], J[1, 0], J[1, 1]
+        det = a * d - b * c
+        if self.kind == "B":
+            # rank [G_u | G_σ] < 2: the minor of G_σ with the larger column of G_u (the paper's
+            # G1u G2λ − G1λ G2u uses the first column, which can vanish in Cartesian coordinates)
+            g1, g2 = J[0, 2], J[1, 2]
+            if math.hypot(a, c) >= math.hypot(b, d):
+                extra = (a * g2 - g1 * c) / (math.hypot(a, c) * xi)
+            else:
+                extra = (b * g2 - g1 * d) / (math.hypot(b, d) * xi)
+        else:
+            psi = np.array([c, -a]) / math.hypot(c, a)
+            v = np.array([-b, a]) / math.hypot(a, b)
+            f = np.einsum("ijk,j,k->i", H[:, :2, :2], v, v)
+            extra = psi @ f
+        return np.array([S[0] / xi, S[1] / xi, det / xi**2, extra])
+
+    def fun(self, w: Array) -> tuple[Array, Array]:
+        """Φ(w) and its Jacobian by central differences (h = 1e-7 per unknown)."""
+        F = self.residual(w)
+        J = np.empty((self.n, len(w)))
+        for j in range(len(w)):
+            h = 1e-7 * max(1.0, abs(w[j]))
+            wp, wm = w.copy(), w.copy()
+            wp[j] += h
+            wm[j] -= h
+            J[:, j] = (self.residual(wp) - self.residual(wm)) / (2 * h)
+        return F, J
+
+    def amplitudes(self, w: Array) -> list[float]:
+        if self.kind == "DL":
+            return [math.hypot(w[0], w[1]), math.hypot(w[2], w[3])]
+        return [math.hypot(w[0], w[1])]
+
+
+@dataclass(frozen=True)
+class TransitionCurve:
+    """One continued branch of a transition set: voltages in V and the state at each point.
+
+    ``states`` rows are x = (p1, q1, σ) (H, B) or (p1, q1, p1', q1', σ) (DL), non-dimensional.
+    """
+
+    kind: str
+    vd_V: Array
+    va_V: Array
+    states: Array
+    end_reasons: tuple[str, str]
+
+    @property
+    def Omega(self) -> Array:
+        return np.sqrt(1.0 + self.states[:, -1])
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"kind": self.kind, "meaning": TRANSITION_KINDS[self.kind], "vd_V": self.vd_V.tolist(),
+                "va_V": self.va_V.tolist(), "Omega": self.Omega.tolist(),
+                "A_d": [[math.hypot(r[0], r[1])] + ([math.hypot(r[2], r[3])] if self.kind == "DL" else [])
+                        for r in self.states],
+                "ends": list(self.end_reasons)}
+
+
+@dataclass(frozen=True)
+class TransitionSets:
+    """Transition sets at one inclination; ``seeds`` records where each curve was started."""
+
+    theta_deg: float
+    force_factor: float
+    force_model: str
+    curves: list[TransitionCurve]
+    seeds: list[dict[str, Any]]
+    vd_range_V: tuple[float, float]
+    message: str
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"schema": "gyrobeam/transition-sets", "schema_version": 1, "theta_deg": self.theta_deg,
+                "force_factor": self.force_factor, "force_model": self.force_model,
+                "vd_range_V": list(self.vd_range_V), "curves": [c.to_dict() for c in self.curves],
+                "seeds": self.seeds, "message": self.message}
+
+    def va_on(self, kind: str, vd_V: float) -> list[float]:
+        """V_A (V) where the set `kind` crosses the vertical line V_D = vd_V (linear interpolation)."""
+        out = []
+        for c in self.curves:
+            if c.kind != kind:
+                continue
+            s = c.vd_V - vd_V
+            for i in np.nonzero(s[:-1] * s[1:] <= 0)[0]:
+                if s[i] == s[i + 1]:
+                    continue
+                w = s[i] / (s[i] - s[i + 1])
+                out.append(float(c.va_V[i] + w * (c.va_V[i + 1] - c.va_V[i])))
+        return sorted(set(round(v, 9) for v in out))
+
+
+# ---------------------------------------------------------------------------------------------------
+# Seeds from region changes
+# ---------------------------------------------------------------------------------------------------
+
+def _response(model_at: Callable[[float], Any], v: float, window: tuple[float, float],
+              force_model: str) -> FrequencyResponse:
+    return frequency_response(model_at(v), omega_range=window, force_model=force_model, multistart=False,
+                              sense=False)
+
+
+def _guess(kind: str, resp: FrequencyResponse) -> Array | None:
+    """Initial x for the extended system from a response just inside the 'later' region."""
+    drive = [f for f in resp.folds if f.kind == "drive"]
+    if kind == "H":
+        main = [f for f in drive if f.branch == 0]
+        if len(main) < 2:
+            return None
+        pair = sorted(main, key=lambda f: f.sigma)[:2]
+        return np.append(0.5 * (pair[0].z[:2] + pair[1].z[:2]), 0.5 * (pair[0].sigma + pair[1].sigma))
+    start = [b for b in resp.branches if b.end_reasons[0] == "omega-min"]
+    end = [b for b in resp.branches if b.end_reasons[0] == "omega-max"]
+    if not start or not end:
+        return None
+    if kind == "B":
+        # just past the pinch the two curves pass close to each other between their upper folds;
+        # points above the highest fold (the tails crowding towards A = 1) are excluded
+        a_cap = max((math.hypot(*f.z[:2]) for f in drive), default=1.0) + 1e-9
+        Ya = np.column_stack([start[0].z[:, :2], start[0].sigma])[start[0].A_d <= a_cap]
+        Yb = np.column_stack([end[0].z[:, :2], end[0].sigma])[end[0].A_d <= a_cap]
+        if not len(Ya) or not len(Yb):
+            return None
+        d = np.linalg.norm(Ya[:, None, :] - Yb[None, :, :], axis=-1)
+        i, j = np.unravel_index(np.argmin(d), d.shape)
+        return 0.5 * (Ya[i] + Yb[j])
+    res = region_from_response(resp)
+    fu = [f for f in drive if abs(f.Omega - (res.up_jump_Omega or -1)) < 1e-12]
+    fd = [f for f in drive if abs(f.Omega - (res.down_jump_Omega or -1)) < 1e-12]
+    if not fu or not fd:
+        return None
+    return np.concatenate([fu[0].z[:2], fd[0].z[:2], [0.5 * (fu[0].sigma + fd[0].sigma)]])
+
+
+def _seeds_on_ray(model_at: Callable[[float], Any], window: tuple[float, float], force_model: str,
+                  v_grid: Array) -> list[dict[str, Any]]:
+    """Region changes along V_A = V_D = v, bisected to 1e-3 V, with extended-system guesses."""
+    order = "ABCD"
+    regions = [region_from_response(_response(model_at, v, window, force_model)).region for v in v_grid]
+    seeds = []
+    kinds = {("A", "B"): "H", ("B", "C"): "B", ("C", "D"): "DL"}
+    for k in range(len(v_grid) - 1):
+        r0, r1 = regions[k], regions[k + 1]
+        if r0 == r1:
+            continue
+        lo, hi = float(v_grid[k]), float(v_grid[k + 1])
+        for _ in range(30):
+            if hi - lo < 1e-3:
+                break
+            mid = 0.5 * (lo + hi)
+            rm = region_from_response(_response(model_at, mid, window, force_model)).region
+            if order.index(rm) <= order.index(r0):
+                lo = mid
+            else:
+                hi = mid
+        kind = kinds.get((r0, r1))
+        if kind is None:
+            log.warning("region jumps %s -> %s between V=%.3f and %.3f; no single transition set", r0, r1, lo, hi)
+            seeds.append({"from": r0, "to": r1, "v_V": hi, "kind": None})
+            continue
+        guess = _guess(kind, _response(model_at, hi, window, force_model))
+        seeds.append({"from": r0, "to": r1, "v_V": hi, "kind": kind, "guess": guess})
+    return seeds
+
+
+# ---------------------------------------------------------------------------------------------------
+# Continuation of one set
+# ---------------------------------------------------------------------------------------------------
+
+def _continue_set(system: ExtendedSystem, w0: Array, vd_range: tuple[float, float], va_max: float,
+                  opts: ContinuationOptions) -> TransitionCurve:
+    d_lo, d_hi = vd_range[0] / _VSCALE, vd_range[1] / _VSCALE
+    a_max = va_max / _VSCALE
+
+    def x_pull_in(w: Array) -> float:
+        p = system.params_at(w[-1] * _VSCALE, max(w[-2], 1e-9) * _VSCALE)
+        try:
+            return pull_in_point(p)
+        except DynamicsError:
+            return 0.0
+
+    def stop(y0: Array, t0: Array, y1: Array, t1: Array) -> tuple[str, Array, Array] | None:
+        ds = float(np.linalg.norm(y1 - y0)) * 1.05
+        for idx, bound, name in ((-1, d_lo, "vd-min"), (-1, d_hi, "vd-max"), (-2, 0.0, "va-zero"),
+                                 (-2, a_max, "va-max")):
+            if (y1[idx] - bound) * (y0[idx] - bound) < 0:
+                p = locate_zero(system.fun, y0, t0, ds, lambda y, t, i=idx, b=bound: y[i] - b, opts)
+                return (name, *(p if p is not None else (y1, t1)))
+        if max(system.amplitudes(y1)) >= x_pull_in(y1):
+            return ("pull-in", y1, t1)
+        if system.kind == "DL" and math.dist(y1[0:2], y1[2:4]) < 1e-3:
+            return ("folds-merge", y1, t1)
+        return None
+
+    parts = []
+    for sign in (+1.0, -1.0):
+        t0 = np.zeros(len(w0))
+        t0[-1] = sign
+        parts.append(pseudo_arclength(system.fun, w0, t0, opts, stop, closable=True))
+    ys = parts[1].y[::-1] + parts[0].y[1:]
+    Y = np.array(ys)
+    return TransitionCurve(system.kind, Y[:, -1] * _VSCALE, Y[:, -2] * _VSCALE, Y[:, :-2],
+                           (parts[1].reason, parts[0].reason))
+
+
+def transition_sets(model: Any, *, vd_range_V: tuple[float, float] = (2.0, 60.0), va_max_V: float = 80.0,
+                    window: tuple[float, float] = DEFAULT_WINDOW, force_model: str = "taylor",
+                    ray_V: Array | None = None) -> TransitionSets:
+    """Transition sets H, B, DL of a gyroscope model at its θ (V_D, V_A of `model` are ignored).
+
+    Parameters
+    ----------
+    model : GyroscopeModel
+        Supplies θ, T, stiffness and force factor; :meth:`with_operating_point` changes the voltages.
+    vd_range_V : (float, float)
+        V_D interval of the continuation in volts.
+    va_max_V : float
+        Stop a curve when V_A exceeds this (V).
+    ray_V : array, optional
+        Voltages V_A = V_D scanned for seeds (default 4 … 60 V every 2 V).
+
+    Raises
+    ------
+    DynamicsError
+        For a bad voltage range.
+    """
+    lo, hi = (float(v) for v in vd_range_V)
+    if not (0 < lo < hi):
+        raise DynamicsError(f"vd_range_V must satisfy 0 < lo < hi (volts); got {vd_range_V!r}.")
+    grid = np.arange(4.0, 60.0 + 1e-9, 2.0) if ray_V is None else np.asarray(ray_V, dtype=float)
+
+    def model_at(v: float) -> Any:
+        return model.with_operating_point(vd_V=v, va_V=v).nondim
+
+    vd_ref = float(model.vd_V)
+    base = model.nondim
+    seeds = _seeds_on_ray(model_at, window, force_model, grid)
+    curves, notes, seeds_out = [], [], []
+    for seed in seeds:
+        kind, guess = seed["kind"], seed.get("guess")
+        seed_out = {k: v for k, v in seed.items() if k != "guess"}
+        if kind is None or guess is None:
+            notes.append(f"no guess for the {seed['from']}|{seed['to']} change at V={seed['v_V']:.3f} V")
+            seed_out["converged"] = False
+        else:
+            system = ExtendedSystem(kind, base, vd_ref, force_model)
+            v = seed["v_V"] / _VSCALE
+            w_pred = np.concatenate([guess, [v, v]])
+            t_fix = np.zeros(len(w_pred))
+            t_fix[-1] = 1.0
+            res = _correct(system.fun, w_pred, t_fix, 1e-10, 30)
+            seed_out["converged"] = res is not None
+            if res is None:
+                notes.append(f"Newton failed for {kind} at V_D={seed['v_V']:.3f} V")
+            else:
+                w0 = res[0]
+                seed_out["va_V"] = float(w0[-2] * _VSCALE)
+                curves.append(_continue_set(system, w0, (lo, hi), va_max_V, _TRANSITION_OPTIONS))
+        seeds_out.append(seed_out)
+    found = sorted({c.kind for c in curves})
+    msg = f"sets found: {found}" + (f"; {'; '.join(notes)}" if notes else "")
+    return TransitionSets(float(model.theta_deg), float(model.params.force_factor), force_model, curves,
+                          seeds_out, (lo, hi), msg)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Command line: python -m dynamics transition-sets
+# ---------------------------------------------------------------------------------------------------
+
+def _cmd_transition_sets(args: Any) -> int:
+    from dynamics._cli import build_model_from_args
+
+    args.vd, args.va = 30.0, 30.0
+    model = build_model_from_args(args)
+    sets = transition_sets(model, vd_range_V=(args.vd_min, args.vd_max), force_model=args.force_law)
+    data = sets.to_dict()
+    if args.plot is not None:
+        from dynamics.plots_response import save_figure, transition_sets_plot
+
+        pts = [(10, 10, "A"), (30, 10, "B"), (30, 30, "C"), (40, 40, "D")]
+        save_figure(transition_sets_plot(sets, title=f"θ={args.theta:g}°, N factor {args.force_factor:g}",
+                                         points=pts), args.plot)
+        data["plot"] = str(args.plot)
+    if args.json:
+        print(json.dumps(data, indent=2, allow_nan=False))
+    else:
+        print(sets.message)
+        for c in sets.curves:
+            print(f"{c.kind}: {len(c.vd_V)} points, V_D {c.vd_V.min():.2f}..{c.vd_V.max():.2f} V, "
+                  f"V_A {c.va_V.min():.2f}..{c.va_V.max():.2f} V, ends {c.end_reasons}")
+    return 0
+
+
+def add_subcommands(subparsers: Any) -> None:
+    """Register ``transition-sets`` with the dynamics CLI (called by :mod:`dynamics._cli`)."""
+    import argparse
+    from pathlib import Path
+
+    p = subparsers.add_parser("transition-sets", help="transition sets B, H, DL in the V_D-V_A plane (Figs. 12-15)")
+    p.add_argument("--theta", type=float, default=0.0, help="inclination angle in degrees (default 0)")
+    p.add_argument("--temperature", type=float, default=300.0, help="temperature in K (default 300)")
+    p.add_argument("--omega-z", type=float, default=50.0, help="angular rate in rad/s (default 50)")
+    p.add_argument("--surrogate", default="zhang2022", help="stiffness surrogate reference (default zhang2022)")
+    p.add_argument("--store", type=Path, default=None, help="surrogate store directory")
+    p.add_argument("--force-factor", type=float, default=1.0, help="multiplier on N (default 1)")
+    p.add_argument("--freeze-stiffness-at", type=float, default=None, metavar="DEG", help=argparse.SUPPRESS)
+    p.add_argument("--vd-min", type=float, default=2.0, help="lowest V_D of the continuation in V (default 2)")
+    p.add_argument("--vd-max", type=float, default=60.0, help="highest V_D in V (default 60)")
+    p.add_argument("--force-law", choices=("taylor", "exact"), default="taylor", help="forces averaged")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="also save a plot")
+    p.set_defaults(func=_cmd_transition_sets)
