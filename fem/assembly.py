@@ -13,10 +13,43 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 from numpy.typing import NDArray
 
-__all__ = ["Spring", "ReducedAssembler"]
+__all__ = ["Spring", "ReducedAssembler", "Factorisation"]
+
+
+class Factorisation:
+    """A factorised tangent: ``solve(b)`` returns K⁻¹ b; ``kind`` names the method."""
+
+    kind = ""
+
+    def solve(self, b: NDArray[np.float64]) -> NDArray[np.float64]:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+class _BandedCholesky(Factorisation):
+    kind = "banded-cholesky"
+
+    def __init__(self, factor, order):
+        self._factor, self._order = factor, order
+
+    def solve(self, b):
+        x = np.empty_like(b)
+        x[self._order] = sla.cho_solve_banded((self._factor, True), b[self._order], check_finite=False)
+        return x
+
+
+class _SuperLU(Factorisation):
+    kind = "superlu"
+
+    def __init__(self, K):
+        self._lu = spla.splu(K, permc_spec="COLAMD", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+
+    def solve(self, b):
+        return self._lu.solve(b)
 
 
 @dataclass(frozen=True)
@@ -42,11 +75,14 @@ class ReducedAssembler:
         Number of reduced dofs including the prescribed one.
     springs : list of Spring
         Springs between reduced dofs; their topology is fixed here, stiffness per call.
+    band_order : (n_free,) int, optional
+        Order of the free dofs for the banded Cholesky factorisation (for a slender beam: sorted
+        along its axis, which gives a half-bandwidth of about two element layers). Default: as is.
     """
 
     def __init__(self, vector_dofs: NDArray[np.int64], matrix_rows: NDArray[np.int64],
                  matrix_cols: NDArray[np.int64], reduced_index: NDArray[np.int64], n_reduced: int,
-                 springs: list[Spring]):
+                 springs: list[Spring], band_order: NDArray[np.int64] | None = None):
         self.n_reduced = n_reduced
         self.prescribed = n_reduced - 1
         self.n_free = n_reduced - 1
@@ -86,6 +122,32 @@ class ReducedAssembler:
         self._A_sfp = sp.csr_matrix((np.ones(len(s_fp)), (s_rows[s_fp], s_fp)), shape=(self.n_free, len(s_rows)))
         self.nnz = nnz
 
+        # Lower band of the free block in `band_order`, LAPACK storage ab[i - j, j] (flat index).
+        order = np.arange(self.n_free) if band_order is None else np.asarray(band_order)
+        position = np.empty(self.n_free, dtype=np.int64)
+        position[order] = np.arange(self.n_free)
+        self.band_order = order
+        all_r = np.concatenate([rows[ff], s_rows[s_ff]])
+        all_c = np.concatenate([cols[ff], s_cols[s_ff]])
+        pr, pc = position[all_r], position[all_c]
+        lower = np.flatnonzero(pr >= pc)
+        self.half_bandwidth = int(np.max(pr[lower] - pc[lower]))
+        flat = (pr[lower] - pc[lower]) * self.n_free + pc[lower]
+        n_band = (self.half_bandwidth + 1) * self.n_free
+        el = lower < n_el_entries
+        self._B_el = sp.csr_matrix((np.ones(el.sum()), (flat[el], ff[lower[el]])), shape=(n_band, n_entries))
+        self._B_s = sp.csr_matrix((np.ones((~el).sum()), (flat[~el], s_ff[lower[~el] - n_el_entries])),
+                                  shape=(n_band, len(s_rows)))
+
+    def with_springs(self, springs: list[Spring]) -> "ReducedAssembler":
+        """Same structure, other spring stiffnesses (same (i, j) topology, same order)."""
+        if [(s.i, s.j) for s in springs] != [(s.i, s.j) for s in self.springs]:
+            raise ValueError("with_springs needs the spring topology the assembler was built with")  # internal
+        new = object.__new__(ReducedAssembler)
+        new.__dict__.update(self.__dict__)
+        new.springs = list(springs)
+        return new
+
     def spring_entry_values(self) -> NDArray[np.float64]:
         vals = []
         for s in self.springs:
@@ -109,6 +171,23 @@ class ReducedAssembler:
                 r[s.i] += t
                 r[s.j] -= t
         return r
+
+    def factorise(self, K_el: NDArray[np.float64]) -> tuple["Factorisation", NDArray[np.float64]]:
+        """Factorised free-free tangent and the coupling column to the prescribed dof.
+
+        Banded Cholesky (LAPACK pbtrf) when the tangent is positive definite; SuperLU otherwise
+        (e.g. past a limit point), so an indefinite tangent is still solved, not rejected.
+        """
+        k = K_el.ravel()
+        sv = self.spring_entry_values()
+        k_fp = self._A_fp @ k + self._A_sfp @ sv
+        ab = (self._B_el @ k + self._B_s @ sv).reshape(self.half_bandwidth + 1, self.n_free)
+        try:
+            factor = sla.cholesky_banded(ab, lower=True, check_finite=False)
+            return _BandedCholesky(factor, self.band_order), k_fp
+        except np.linalg.LinAlgError:
+            K, _ = self.matrix(K_el)
+            return _SuperLU(K), k_fp
 
     def matrix(self, K_el: NDArray[np.float64]) -> tuple[sp.csc_matrix, NDArray[np.float64]]:
         """Free-free tangent (CSC, symmetric) and the coupling column to the prescribed dof."""

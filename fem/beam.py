@@ -19,7 +19,6 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.sparse.linalg as spla
 from numpy.typing import ArrayLike, NDArray
 
 from fem.assembly import ReducedAssembler, Spring
@@ -99,9 +98,64 @@ class BeamPathResult:
     final_state: NDArray[np.float64] = field(repr=False)
 
 
-def _factorise(K):
-    """SuperLU of the symmetric tangent (COLAMD ordering, diagonal pivots preferred)."""
-    return spla.splu(K, permc_spec="COLAMD", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
+@dataclass(frozen=True)
+class _Topology:
+    face_nodes: NDArray[np.int64]
+    axial_master: int | None
+    lateral_master: int
+    reduced_index: NDArray[np.int64]
+    n_reduced: int
+    assembler: ReducedAssembler
+
+
+_TOPOLOGIES: dict[tuple, _Topology] = {}
+
+
+def _topology(length_m: float, divisions: MeshDivisions, axial: str, series: bool, data: ElementData) -> _Topology:
+    """Reduced-dof numbering and sparse structure; they depend on the mesh topology only, not on θ
+    (θ moves nodes in y), so they are built once per (length, divisions, support kind)."""
+    key = (length_m, divisions, axial, series)
+    if key in _TOPOLOGIES:
+        return _TOPOLOGIES[key]
+    x = data.dof_locations[:, 0]
+    tol = 1e-9 * length_m
+    root = np.flatnonzero(np.abs(x) < tol)
+    face = np.flatnonzero(np.abs(x - length_m) < tol)
+    index = np.full(3 * data.n_nodes, -2, dtype=np.int64)  # -2: interior, numbered below
+    index[3 * root[:, None] + np.arange(3)] = -1  # clamped root
+    index[3 * face + 2] = -1  # guided face moves in-plane only
+    index[3 * face] = -3  # masters, numbered after the interior
+    index[3 * face + 1] = -3
+    interior = np.flatnonzero(index == -2)
+    index[interior] = np.arange(len(interior))
+    n = len(interior)
+    springs: list[Spring] = []
+    if axial == "fixed":
+        index[3 * face] = -1
+        axial_master = None
+    else:
+        axial_master = n
+        index[3 * face] = n
+        n += 1
+        if axial == "spring":
+            springs.append(Spring(axial_master, -1, 1.0))
+    lateral_master = n
+    index[3 * face + 1] = n
+    n += 1
+    if series:  # the series spring's far end is the prescribed dof
+        springs.append(Spring(lateral_master, n, 1.0))
+        n += 1
+    # free dofs ordered along the beam axis (masters and the spring dof sit at x = L): banded tangent
+    x_of_reduced = np.full(n - 1, length_m)
+    free = (index >= 0) & (index < n - 1)
+    x_of_reduced[index[free]] = np.repeat(x, 3)[free]
+    assembler = ReducedAssembler(data.vector_dofs, data.matrix_rows, data.matrix_cols, index, n, springs,
+                                 band_order=np.argsort(x_of_reduced, kind="stable"))
+    topology = _Topology(face, axial_master, lateral_master, index, n, assembler)
+    if len(_TOPOLOGIES) > 16:
+        _TOPOLOGIES.clear()
+    _TOPOLOGIES[key] = topology
+    return topology
 
 
 class BeamModel:
@@ -126,44 +180,19 @@ class BeamModel:
         self.support = support
         self.mesh = beam_mesh(length_m, section, divisions)
         self.data: ElementData = element_data(self.mesh)
-        n_nodes = self.data.n_nodes
-        x = self.data.dof_locations[:, 0]
-        tol = 1e-9 * length_m
-        root = np.flatnonzero(np.abs(x) < tol)
-        face = np.flatnonzero(np.abs(x - length_m) < tol)
-        self.face_nodes = face
-
-        index = np.full(3 * n_nodes, -2, dtype=np.int64)  # -2 = not yet assigned
-        index[3 * root[:, None] + np.arange(3)] = -1
-        index[3 * face + 2] = -1
-        index[3 * face] = -3  # masters, numbered below
-        index[3 * face + 1] = -3
-        interior = np.flatnonzero(index == -2)
-        index[interior] = np.arange(len(interior))
-        n = len(interior)
+        topology = _topology(self.length_m, divisions, support.axial, support.series_spring_N_per_m is not None,
+                             self.data)
+        self.face_nodes = topology.face_nodes
+        self.axial_master = topology.axial_master
+        self.lateral_master = topology.lateral_master
+        self.reduced_index = topology.reduced_index
+        self.n_reduced = topology.n_reduced
         springs: list[Spring] = []
-        if support.axial == "fixed":
-            index[3 * face] = -1
-            self.axial_master = None
-        else:
-            self.axial_master = n
-            index[3 * face] = n
-            n += 1
-            if support.axial == "spring":
-                springs.append(Spring(self.axial_master, -1, support.axial_spring_N_per_m))
-        if support.series_spring_N_per_m is None:
-            self.lateral_master = n  # the face itself is prescribed
-            index[3 * face + 1] = n
-            n += 1
-        else:
-            self.lateral_master = n
-            index[3 * face + 1] = n
-            springs.append(Spring(n, n + 1, support.series_spring_N_per_m))
-            n += 2
-        self.reduced_index = index
-        self.n_reduced = n
-        self.assembler = ReducedAssembler(self.data.vector_dofs, self.data.matrix_rows, self.data.matrix_cols,
-                                          index, n, springs)
+        if support.axial == "spring":
+            springs.append(Spring(self.axial_master, -1, support.axial_spring_N_per_m))
+        if support.series_spring_N_per_m is not None:
+            springs.append(Spring(self.lateral_master, self.n_reduced - 1, support.series_spring_N_per_m))
+        self.assembler = topology.assembler.with_springs(springs)
 
     @property
     def n_dofs(self) -> int:
@@ -188,11 +217,8 @@ class BeamModel:
     def _assembler_for(self, support_scale: float) -> ReducedAssembler:
         if support_scale == 1.0:
             return self.assembler
-        asm = self.assembler
-        scaled = ReducedAssembler.__new__(ReducedAssembler)
-        scaled.__dict__.update(asm.__dict__)
-        scaled.springs = [Spring(s.i, s.j, s.stiffness_N_per_m * support_scale) for s in asm.springs]
-        return scaled
+        return self.assembler.with_springs([Spring(s.i, s.j, s.stiffness_N_per_m * support_scale)
+                                            for s in self.assembler.springs])
 
     def solve_path(self, displacement_m: ArrayLike, material: Material, *, support_scale: float = 1.0,
                    newton: NewtonSettings = NewtonSettings()) -> BeamPathResult:
@@ -219,8 +245,7 @@ class BeamModel:
 
         def factorised_tangent(q):
             _, K_el = svk_residual_and_tangent(data, asm.element_values(q).reshape(-1, 20, 3), lam, mu, eps)
-            K, k_fp = asm.matrix(K_el)
-            return _factorise(K), k_fp
+            return asm.factorise(K_el)
 
         def converged(r, scale):
             res = float(np.linalg.norm(r[:p]))
