@@ -14,6 +14,7 @@ loaded face, or k_s (x − u_face) with a series spring (the spring is an extra 
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 from dataclasses import dataclass, field
@@ -96,6 +97,16 @@ class BeamPathResult:
     face_lateral_displacement_m: NDArray[np.float64]
     n_dofs: int
     final_state: NDArray[np.float64] = field(repr=False)
+
+
+def _single_threaded_blas():
+    """The kernel's many small matrix products run ~2x slower with a multi-threaded BLAS on a shared
+    2-core machine; limit BLAS to one thread while solving (threadpoolctl, when installed)."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # pragma: no cover - optional
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1, user_api="blas")
 
 
 @dataclass(frozen=True)
@@ -232,6 +243,10 @@ class BeamModel:
         ConvergenceError
             If a step does not converge after the allowed cuts.
         """
+        with _single_threaded_blas():
+            return self._solve_path(displacement_m, material, support_scale, newton)
+
+    def _solve_path(self, displacement_m, material, support_scale, newton) -> BeamPathResult:
         targets = np.asarray(displacement_m, dtype=float)
         lam, mu, eps = self._material_constants(material)
         asm = self._assembler_for(support_scale)
