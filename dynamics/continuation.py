@@ -40,6 +40,7 @@ __all__ = [
     "frequency_response",
     "add_subcommands",
     "pseudo_arclength",
+    "steady_states_at",
 ]
 
 log = logging.getLogger(__name__)
@@ -517,6 +518,33 @@ def frequency_response(params: Any, *, omega_range: tuple[float, float] = (0.9, 
     return FrequencyResponse(branches, folds, hopf, a_lim, (lo, hi), force_model, float(params.x0_m), ok, msg)
 
 
+def steady_states_at(response: FrequencyResponse, params: Any, Omega: float) -> list[tuple[Array, bool]]:
+    """Every branch state of `response` at frequency Omega, polished by Newton at fixed σ.
+
+    Linear interpolation between continuation points is only a starting guess (its error is
+    ~0.5 % off resonance); the returned states solve S(z, σ) = 0 to round-off. Returns
+    ``[(z, stable), ...]`` with z in units of x0, one entry per branch crossing of Ω.
+    """
+    sigma = float(Omega) ** 2 - 1.0
+    flow = SlowFlow(params, response.force_model)
+    out = []
+    for b in response.branches:
+        n = b.z.shape[1]
+        prob = _ResponseProblem(flow, (-1.0, math.inf), 1.0, ContinuationOptions(), n == 4)
+        s = b.sigma
+        for i in np.nonzero((s[:-1] - sigma) * (s[1:] - sigma) <= 0)[0]:
+            if s[i + 1] == s[i]:
+                continue
+            w = (sigma - s[i]) / (s[i + 1] - s[i])
+            z = prob.solve_at(b.z[i] + w * (b.z[i + 1] - b.z[i]), sigma)
+            if z is None:
+                continue
+            stable = bool(_stability(flow, np.array([sigma]), z[None, :])[0][0])
+            if all(np.max(np.abs(z - zo)) > 1e-9 for zo, _ in out):
+                out.append((z, stable))
+    return out
+
+
 def _multistart(flow: SlowFlow, prob: _ResponseProblem, branches: list[ResponseBranch],
                 add_branch: Callable[[Array, bool, str], None], sig_rng: tuple[float, float],
                 a_lim: float, n_sigma: int = 9, n_amp: int = 6, n_phase: int = 6) -> None:
@@ -611,6 +639,9 @@ def add_subcommands(subparsers: Any) -> None:
     p = subparsers.add_parser("response", help="frequency response by continuation of the slow flow "
                                                "(branches, stability, folds; amplitudes in metres)")
     _add_operating_point(p, va=True)
+    from dynamics.regions import use_paper_force_factor
+
+    use_paper_force_factor(p)
     p.add_argument("--omega-from", type=float, default=0.9, help="lowest Ω = ω/ω_x (default 0.9)")
     p.add_argument("--omega-to", type=float, default=1.15, help="highest Ω (default 1.15)")
     p.add_argument("--force-law", choices=("taylor", "exact"), default="taylor",

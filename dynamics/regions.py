@@ -8,15 +8,27 @@ to contain the whole resonance, the classification is topological:
 * **A** — the curve reaches the high end Ω_hi without a fold: unique response, no jump.
 * **B** — the curve reaches Ω_hi with folds: hysteresis (jump down on the up-sweep, up on the
   down-sweep), no pull-in. The boundary A|B is the hysteresis set H (cusp).
-* **C** — the curve from Ω_lo does not reach Ω_hi: the pull-in boundary cuts the response into two
-  curves ("two curves", Fig. 14c). The left curve's last fold (where an up-sweep must leave it) lies
-  at a higher Ω than the right curve's first fold (where a down-sweep must leave it), so each jump
-  can land on the other curve. The boundary B|C is the bifurcation set B (the curves pinch).
+* **C** — the curve from Ω_lo does not reach Ω_hi: the response has pinched into two curves ("two
+  curves", Fig. 14c), the left one running back at large amplitude towards the pull-in boundary. The
+  left curve's fold (where an up-sweep must leave it) lies at a higher Ω than the right curve's first
+  fold (where a down-sweep must leave it), so each jump has a stable state to land on; whether the
+  jump transient itself crosses X_p is a question for the sweeps (in the slow flow the up-sweep jump
+  from the high fold does pull in). The boundary B|C is the bifurcation set B (the pinch).
 * **D** — two curves whose fold ranges do not overlap: at the up-sweep's jump there is no stable state
   on the right curve and vice versa, so both sweeps end in pull-in. The boundary C|D is the
   double-limit set DL (both folds at one Ω).
 
 A curve that reaches the pull-in boundary before any fold counts as no fold for that sweep (D).
+
+Forcing scale (equations.md §(c)7) — decision: **N counts both faces of every finger
+(``GyroscopeParameters(force_factor=2)``)**. With the literal N (factor 1) the Fig. 14 points
+(10,10), (30,10), (30,30), (40,40) V at θ = 0 classify A, B, B, C and Fig. 11b (20 V, 10 V) shows no
+jump; with factor 2 they classify A, B, C, D, Fig. 11b jumps and Fig. 11a (20 V, 5 V, ±2°) is unique,
+as the paper states. Factor 2 is also the physical count of capacitor gaps of an interdigitated comb
+(each moving finger has two sidewalls facing fixed fingers). Still disagreeing: Fig. 11c (10 V, 30 V,
+±1°) shows a jump but no pull-in under either factor, and the DL set moves to lower voltages for
+θ < 0 (the paper says top right for every θ ≠ 0). The CLI subcommands of this module and of
+:mod:`dynamics.continuation` / :mod:`dynamics.transition` default to factor 2.
 """
 
 from __future__ import annotations
@@ -29,13 +41,14 @@ import numpy as np
 
 from dynamics.continuation import ContinuationOptions, FrequencyResponse, frequency_response
 
-__all__ = ["REGION_MEANINGS", "RegionResult", "classify_region", "region_from_response", "add_subcommands"]
+__all__ = ["PAPER_FORCE_FACTOR", "REGION_MEANINGS", "RegionResult", "add_subcommands", "classify_region",
+           "region_from_response", "use_paper_force_factor"]
 
 #: One-line meaning of each region (Fig. 12, claim 13 of equations.md §d).
 REGION_MEANINGS = {
     "A": "unique periodic response, no jump",
     "B": "hysteresis: jump down on the up-sweep, up on the down-sweep, no pull-in",
-    "C": "two response curves cut by the pull-in boundary; their fold ranges overlap",
+    "C": "two response curves (the main curve has pinched off); their fold ranges overlap",
     "D": "two response curves with disjoint fold ranges: both sweeps end in pull-in",
 }
 
@@ -147,12 +160,26 @@ def _cmd_region(args: Any) -> int:
     return 0
 
 
+#: The forcing-scale reading chosen in this module's docstring (equations.md §(c)7).
+PAPER_FORCE_FACTOR = 2.0
+
+
+def use_paper_force_factor(parser: Any) -> None:
+    """Make ``--force-factor`` default to :data:`PAPER_FORCE_FACTOR` in a subcommand parser."""
+    for action in parser._actions:
+        if action.dest == "force_factor":
+            action.default = PAPER_FORCE_FACTOR
+            action.help = (f"multiplier on the finger count N (default {PAPER_FORCE_FACTOR:g}: both faces of "
+                           "each finger, the reading that reproduces Figs. 11 and 14; 1 = literal N)")
+
+
 def add_subcommands(subparsers: Any) -> None:
     """Register ``region`` with the dynamics CLI (called by :mod:`dynamics._cli`)."""
     from dynamics._cli import _add_operating_point
 
     p = subparsers.add_parser("region", help="classify an operating point into regions A-D (Fig. 12)")
     _add_operating_point(p, va=True)
+    use_paper_force_factor(p)
     p.add_argument("--omega-from", type=float, default=DEFAULT_WINDOW[0],
                    help=f"lowest Ω of the analysed window (default {DEFAULT_WINDOW[0]})")
     p.add_argument("--omega-to", type=float, default=DEFAULT_WINDOW[1],

@@ -354,10 +354,14 @@ def transition_sets(model: Any, *, vd_range_V: tuple[float, float] = (2.0, 60.0)
 # ---------------------------------------------------------------------------------------------------
 
 def _cmd_transition_sets(args: Any) -> int:
-    from dynamics._cli import build_model_from_args
+    import surrogate
 
-    args.vd, args.va = 30.0, 30.0
-    model = build_model_from_args(args)
+    from dynamics.model import GyroscopeModel, GyroscopeParameters
+
+    model = GyroscopeModel(GyroscopeParameters(force_factor=args.force_factor),
+                           surrogate.load(args.surrogate, store=args.store), theta_deg=args.theta,
+                           temperature_K=args.temperature, vd_V=30.0, va_V=30.0,
+                           omega_z_rad_per_s=args.omega_z, extrapolate=args.extrapolate)
     sets = transition_sets(model, vd_range_V=(args.vd_min, args.vd_max), force_model=args.force_law)
     data = sets.to_dict()
     if args.plot is not None:
@@ -379,7 +383,6 @@ def _cmd_transition_sets(args: Any) -> int:
 
 def add_subcommands(subparsers: Any) -> None:
     """Register ``transition-sets`` with the dynamics CLI (called by :mod:`dynamics._cli`)."""
-    import argparse
     from pathlib import Path
 
     p = subparsers.add_parser("transition-sets", help="transition sets B, H, DL in the V_D-V_A plane (Figs. 12-15)")
@@ -388,11 +391,14 @@ def add_subcommands(subparsers: Any) -> None:
     p.add_argument("--omega-z", type=float, default=50.0, help="angular rate in rad/s (default 50)")
     p.add_argument("--surrogate", default="zhang2022", help="stiffness surrogate reference (default zhang2022)")
     p.add_argument("--store", type=Path, default=None, help="surrogate store directory")
-    p.add_argument("--force-factor", type=float, default=1.0, help="multiplier on N (default 1)")
-    p.add_argument("--freeze-stiffness-at", type=float, default=None, metavar="DEG", help=argparse.SUPPRESS)
+    p.add_argument("--force-factor", type=float, default=1.0)
+    p.add_argument("--extrapolate", action="store_true", help="allow (θ, T) outside the surrogate's domain")
     p.add_argument("--vd-min", type=float, default=2.0, help="lowest V_D of the continuation in V (default 2)")
     p.add_argument("--vd-max", type=float, default=60.0, help="highest V_D in V (default 60)")
     p.add_argument("--force-law", choices=("taylor", "exact"), default="taylor", help="forces averaged")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="also save a plot")
+    from dynamics.regions import use_paper_force_factor
+
+    use_paper_force_factor(p)
     p.set_defaults(func=_cmd_transition_sets)
