@@ -108,7 +108,6 @@ def test_continuation_matches_rk_sweeps_and_folds_bracket_the_jumps():
         assert lo <= fold <= hi, (direction, fold, lo, hi)
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize(("vd", "va"), [(30.0, 30.0), (40.0, 40.0)])
 def test_rk_sweeps_in_regions_c_and_d(vd, va):
     """Where the RK sweep has not pulled in it sits on a stable continued branch (1 %), and where it

@@ -1,0 +1,95 @@
+"""Regions A–D (Figs. 11, 12, 14, 15) and the forcing-scale decision (equations.md §(c)7)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from dynamics import GyroscopeModel, GyroscopeParameters
+from dynamics._cli import main
+from dynamics.regions import PAPER_FORCE_FACTOR, classify_region
+
+FIG14_POINTS = [(10.0, 10.0), (30.0, 10.0), (30.0, 30.0), (40.0, 40.0)]
+
+
+def _region(vd, va, theta=0.0, factor=PAPER_FORCE_FACTOR):
+    m = GyroscopeModel(GyroscopeParameters(force_factor=factor), theta_deg=theta, vd_V=vd, va_V=va)
+    return classify_region(m.nondim)
+
+
+def test_fig14_points_classify_a_b_c_d_with_the_chosen_force_factor():
+    assert [_region(vd, va).region for vd, va in FIG14_POINTS] == ["A", "B", "C", "D"]
+
+
+def test_literal_finger_count_does_not_reproduce_fig14():
+    """With N taken literally (factor 1) the model gives A, B, B, C: documented, not hidden."""
+    assert [_region(vd, va, factor=1.0).region for vd, va in FIG14_POINTS] == ["A", "B", "B", "C"]
+
+
+def test_fig11a_unique_and_fig11b_jump():
+    """Fig. 11a (20 V, 5 V, θ = ±2°) unique; Fig. 11b (20 V, 10 V, θ = 0) jumps only with factor 2."""
+    assert _region(20.0, 5.0, theta=-2.0).region == "A"
+    assert _region(20.0, 5.0, theta=2.0).region == "A"
+    assert _region(20.0, 10.0).region == "B"
+    assert _region(20.0, 10.0, factor=1.0).region == "A"
+
+
+def test_region_c_and_d_structure():
+    """C: two curves whose fold ranges overlap (down-sweep jump below the up-sweep jump); D: disjoint."""
+    c, d = _region(30.0, 30.0), _region(40.0, 40.0)
+    assert c.n_curves == 2 and c.down_jump_Omega < c.up_jump_Omega
+    assert d.n_curves == 2 and d.down_jump_Omega >= d.up_jump_Omega
+    assert c.max_A_d_m <= c.pull_in_amplitude_m * (1 + 1e-12)
+
+
+def _feasible_limit(theta, vd=30.0):
+    """V_A (V) of the B|C boundary at V_D = 30 V by bisection on the classifier (to 0.03 V)."""
+    lo, hi = 2.0, 30.0
+    for _ in range(10):
+        mid = 0.5 * (lo + hi)
+        if _region(vd, mid, theta=theta).region in "AB":
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+def test_feasible_region_shrinks_for_inclined_combs():
+    """Claim 15: the feasible region A ∪ B is smaller for θ = ±1°, ±2° than at θ = 0 (along V_D = 30 V).
+    Measured limits: 9.19, 13.99, 15.45, 15.08, 13.77 V at θ = −2 … 2; margin 0.2 V ≫ 0.03 V."""
+    ref = _feasible_limit(0.0)
+    for theta in (-2.0, -1.0, 1.0, 2.0):
+        assert _feasible_limit(theta) < ref - 0.2
+
+
+def test_region_cli_json(capsys):
+    assert main(["region", "--vd", "30", "--va", "30", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["region"] == "C" and data["force_factor"] == PAPER_FORCE_FACTOR
+    assert main(["region", "--vd", "30", "--va", "30", "--force-factor", "1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["region"] == "B"
+
+
+def test_region_cli_bad_voltage(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["region", "--vd", "-5", "--va", "30"])
+    assert exc.value.code == 1
+    assert "vd_V" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_regions_agree_with_slow_flow_sweeps():
+    """Quasi-static slow-flow sweeps (with the jump transients): A no jump; B jumps, no pull-in;
+    C pull-in on exactly one sweep; D pull-in on both."""
+    from dynamics.performance import slowflow_sweep
+
+    omega = np.linspace(0.85, 1.2, 351)
+    for (vd, va), region in zip(FIG14_POINTS, "ABCD"):
+        p = GyroscopeModel(GyroscopeParameters(force_factor=PAPER_FORCE_FACTOR), vd_V=vd, va_V=va).nondim
+        sweeps = [slowflow_sweep(p, omega, direction=d, sense=False) for d in ("up", "down")]
+        pulled = sum(s.pulled_in for s in sweeps)
+        jumps = sum(int(s.jumped[1:].sum()) for s in sweeps)
+        assert pulled == {"A": 0, "B": 0, "C": 1, "D": 2}[region]
+        assert (jumps > 0) == (region != "A")
