@@ -24,7 +24,8 @@ from dynamics.model import GyroscopeModel, GyroscopeParameters
 logger = logging.getLogger("dynamics")
 
 #: Modules of the averaging engineer that may contribute subcommands.
-PLUGIN_MODULES = ("slowflow", "continuation", "transition", "regions")
+PLUGIN_MODULES = ("slowflow", "continuation", "transition", "regions",
+                  "performance", "temperature", "design_window", "report")
 
 
 def _add_operating_point(p: argparse.ArgumentParser, *, va: bool) -> None:
