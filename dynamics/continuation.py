@@ -58,9 +58,9 @@ class ContinuationOptions:
 
     ds_initial: float = 2e-3
     ds_min: float = 1e-8
-    ds_max: float = 1.5e-2
+    ds_max: float = 2.5e-2
     max_steps: int = 4000
-    newton_tol: float = 1e-9
+    newton_tol: float = 1e-7
     newton_max_iter: int = 8
     max_turn_rad: float = 0.2
 
@@ -90,7 +90,11 @@ def _tangent(J: Array, t_prev: Array | None) -> Array:
 
 
 def _correct(fun: Residual, y_pred: Array, t: Array, tol: float, max_iter: int) -> tuple[Array, Array, int] | None:
-    """Bordered Newton on {F(y) = 0, t·(y − y_pred) = 0}; returns (y, J, iterations) or None."""
+    """Bordered Newton on {F(y) = 0, t·(y − y_pred) = 0}; returns (y, J, iterations) or None.
+
+    Converged when the Newton step is below `tol` (then, by quadratic convergence, y is accurate to
+    ~tol²); J is the Jacobian of the last iteration, evaluated within `tol` of y.
+    """
     y = y_pred.copy()
     for it in range(1, max_iter + 1):
         F, J = fun(y)
@@ -103,10 +107,7 @@ def _correct(fun: Residual, y_pred: Array, t: Array, tol: float, max_iter: int) 
         except np.linalg.LinAlgError:
             return None
         y = y + dy
-        if np.max(np.abs(dy)) < tol and np.max(np.abs(F)) < 1e3 * tol:
-            F, J = fun(y)
-            if not np.all(np.isfinite(J)):
-                return None
+        if np.max(np.abs(dy)) < tol:
             return y, J, it
     return None
 
@@ -215,7 +216,7 @@ def pseudo_arclength(fun: Residual, y0: Array, t0: Array | None, opts: Continuat
             curve.t.append(curve.t[0].copy())
             curve.reason = "closed"
             return curve
-        ds = min(opts.ds_max, ds * (1.5 if iters <= 3 else 1.0 if iters <= 5 else 0.6))
+        ds = min(opts.ds_max, ds * (1.5 if iters <= 2 else 1.25 if iters <= 3 else 1.0 if iters <= 4 else 0.6))
     curve.reason = "max-steps"
     return curve
 

@@ -247,12 +247,12 @@ def cartesian_rates_closed_form(params: Any, z: ArrayLike, sigma: ArrayLike) -> 
 # ---------------------------------------------------------------------------------------------------
 
 def _nodes_for(amplitude: float, n_min: int) -> int:
-    """Trapezoid nodes for an integrand with poles at X = ±1: error ~ exp(−n·acosh(1/A))."""
+    """Trapezoid nodes for an integrand with poles at X = ±1: error ~ exp(−n·acosh(1/A)) ≤ 1e-14."""
     if amplitude <= 0.5:
         return n_min
     a = math.acosh(1.0 / min(amplitude, 1.0 - 1e-12))
-    n = max(n_min, int(math.ceil(40.0 / a)))
-    return min(1 << int(math.ceil(math.log2(n))), 1 << 16)
+    n = max(n_min, int(math.ceil(32.0 / a)))
+    return min(16 * int(math.ceil(n / 16)), 1 << 16)
 
 
 @dataclass(frozen=True)
