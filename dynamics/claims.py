@@ -1,0 +1,376 @@
+"""The 27 quantitative claims of the paper (equations.md §(d)) and their evaluation against a study.
+
+Each claim has an evaluator ``f(values) -> (computed, agrees, note)`` reading the numbers the report
+computed (:mod:`dynamics.report` fills ``values``). ``agrees`` is True, False, or None when the claim
+was not evaluated (layer not ready, skipped in ``--fast``, or a property of another package's data);
+``note`` says why wherever the answer is not a plain "agrees".
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+__all__ = ["CLAIMS", "ClaimResult", "evaluate_claims", "write_claims"]
+
+
+@dataclass(frozen=True)
+class ClaimResult:
+    number: int
+    claim: str
+    computed: str
+    agrees: bool | None
+    note: str
+
+    @property
+    def verdict(self) -> str:
+        return {True: "agrees", False: "DISAGREES", None: "not evaluated"}[self.agrees]
+
+
+#: (number, claim text with location) — equations.md §(d).
+CLAIMS: list[tuple[int, str]] = [
+    (1, "F_re = 7.5151e-3 N at x = 20 µm, θ = 0, 300 K (Fig. 5)"),
+    (2, "FEA sweep θ −2…2° step 0.08°, T 240…360 K step 10 K, x 0…30 µm step 2 µm; 15 956 elements (Sec. 2.3)"),
+    (3, "K cubic in θ, Γ linear in θ; the T effect is very small (Sec. 2.3, Concl.)"),
+    (4, "Geometry L_ex = 800 µm, L_in = 1660 µm, c_b = 30 µm, w_b = 15 µm (Fig. 4)"),
+    (5, "Taylor error of f(X) below 3 % (Fig. 10)"),
+    (6, "The barrier height rises with θ and falls with V_D (Fig. 8)"),
+    (7, "The pull-in amplitude falls with V_D (Fig. 9)"),
+    (8, "The pull-in amplitude falls with θ; the trend reverses if the stiffness effect is ignored (Sec. 2.4)"),
+    (9, "The averaged solution agrees with RK4 (Figs. 11, 14)"),
+    (10, "Fig. 11a (20 V, 5 V, ±2°): unique solution"),
+    (11, "Fig. 11b (20 V, 10 V, 0°): a jump"),
+    (12, "Fig. 11c (10 V, 30 V, ±1°): the jump leads to pull-in"),
+    (13, "Regions at θ = 0: A (10,10) no jump; B (30,10) jumps; C (30,30) two curves, pull-in after jumping "
+         "up; D (40,40) pull-in on both sweeps (Figs. 12, 14)"),
+    (14, "Only regions A and B are feasible (Sec. 4.1)"),
+    (15, "For θ = ±1, ±2 B and H shift to the bottom left, DL to the top right; the feasible region shrinks "
+         "(Fig. 15)"),
+    (16, "Curves with the same V_D·V_A nearly coincide (Figs. 16, 17; Table 2)"),
+    (17, "Table 2: θ = 0 cases at 150 V², θ = 2 cases at 250 V²"),
+    (18, "Fig. 16 cases (8,8), (10,10), (5,20), (20,5), (15,15)"),
+    (19, "Higher V_E: larger amplitude, stronger hardening; f_n falls with θ; amplitude falls then rises with θ "
+         "(Fig. 18)"),
+    (20, "Drive maximum at θ = −2, sense maximum at θ = +2 (Fig. 18)"),
+    (21, "Operating range ω_z = 0…50 rad/s; S from a least-squares fit A_sl = S ω_z (Figs. 19–21)"),
+    (22, "S and δ_NL rise with V_E; both fall then rise with θ; negative θ gives smaller δ_NL (Figs. 20, 21)"),
+    (23, "Peak frequency varies by less than 1 % with T (Fig. 22)"),
+    (24, "A_s rises 10 % at 360 K and falls 21.5 % at 240 K at the 300 K working frequency (Fig. 22)"),
+    (25, "κ rises then falls with V_E and with θ; smaller at large V_E or negative θ (Fig. 24)"),
+    (26, "Table 1 parameters (m_p, m_i, η, h, x0, d, w, L_b, L, N, Q, V_D, V_A, ω_z, T, θ)"),
+    (27, "E0 = 170 GPa at T0 = 300 K, υ = −5e-5 1/K (Sec. 2.3)"),
+]
+
+Evaluator = Callable[[Mapping[str, Any]], tuple[str, bool | None, str]]
+
+
+def _fmt(v: float, unit: str = "", digits: int = 4) -> str:
+    return f"{v:.{digits}g}{(' ' + unit) if unit else ''}"
+
+
+def _monotone(seq: list[float], sign: int) -> bool:
+    return all(sign * (b - a) > 0 for a, b in zip(seq, seq[1:]))
+
+
+def _dip(seq: list[float]) -> bool:
+    """Falls then rises: interior minimum, monotone on both sides."""
+    k = min(range(len(seq)), key=seq.__getitem__)
+    return 0 < k < len(seq) - 1 and _monotone(seq[:k + 1], -1) and _monotone(seq[k:], +1)
+
+
+def _hump(seq: list[float]) -> bool:
+    return _dip([-v for v in seq])
+
+
+def _need(values: Mapping[str, Any], *keys: str) -> str | None:
+    missing = [k for k in keys if values.get(k) is None]
+    if not missing:
+        return None
+    reasons = values.get("_skipped", {})
+    why = "; ".join(sorted({reasons.get(k, "no value") for k in missing}))
+    return f"not computed ({why})"
+
+
+def _c1(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    F = v["F_re_20um_N"]
+    rel = F / 7.5151e-3 - 1
+    return (f"{F:.5e} N ({100 * rel:+.2f} %)", abs(rel) < 0.01,
+            "" if abs(rel) < 0.01 else "stiffness surrogate differs from the paper's FEA by more than 1 %")
+
+
+def _c2(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    grid = v.get("surrogate_grid")
+    if grid is None:
+        return ("—", None, "property of the FEM campaign (issues 2–3), not of the dynamics; the surrogate "
+                "in use carries no campaign grid")
+    return (grid, None, "campaign grid from the surrogate's provenance; element count is the FEM's business")
+
+
+def _c3(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    rK, rG, dT = v["K_cubic_resid"], v["Gamma_linear_resid"], v["K_T_effect"]
+    ok = rK < 1e-3 and rG < 1e-3 and dT < 0.01
+    return (f"cubic-fit residual of K(θ) {rK:.1e}, linear-fit residual of Γ(θ) {rG:.1e} (relative); "
+            f"max |K(T)/K(300 K) − 1| = {100 * dT:.2f} % over 240–360 K", ok,
+            "" if ok else "surrogate is not of the paper's polynomial form or has a strong T effect")
+
+
+def _c4(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    g = v["geometry_um"]
+    ok = (g["outer_beam_length"], g["inner_beam_length"], g["beam_width"]) == (800.0, 1660.0, 15.0)
+    return (f"L_ex = {g['outer_beam_length']:g} µm, L_in = {g['inner_beam_length']:g} µm, "
+            f"w_b = {g['beam_width']:g} µm", ok,
+            "c_b is a FEM-geometry parameter (fem package), not stored in the dynamics parameters")
+
+
+def _c5(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    e = v["taylor_max_error"]
+    worst = max(e.values())
+    txt = ", ".join(f"θ={k}: {100 * x:.2f} %" for k, x in e.items())
+    ok = e["0"] < 0.03
+    note = "" if worst < 0.03 else ("below 3 % at θ = 0 (the paper's case); above 3 % near X = ±1 at some θ")
+    return (f"max |error| on |X| ≤ 1: {txt}", ok, note)
+
+
+def _c6(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    bt, bv = v["barrier_vs_theta"], v["barrier_vs_vd"]
+    ok = _monotone(bt, +1) and _monotone(bv, -1)
+    return (f"barrier (×K x0²) vs θ −2…2 at 30 V: {[round(x, 5) for x in bt]}; vs V_D 10…40 V at θ=0: "
+            f"{[round(x, 5) for x in bv]}", ok, "")
+
+
+def _c7(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    xp = v["Xp_vs_vd"]
+    return (f"X_p vs V_D 10…40 V: {[round(x, 5) for x in xp]}", _monotone(xp, -1), "")
+
+
+def _c8(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    xp, xf = v["Xp_vs_theta"], v["Xp_vs_theta_frozen"]
+    ok = _monotone(xp, -1) and _monotone(xf, +1)
+    return (f"X_p vs θ −2…2 at 30 V: {[round(x, 5) for x in xp]}; stiffness frozen at θ=0: "
+            f"{[round(x, 5) for x in xf]}", ok,
+            "Sec. 2.4 text says 'increases'; the Conclusions' 'decreases' is used (equations.md §(c)16)")
+
+
+def _c9(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    d = v["rk4_vs_slowflow"]
+    ok = d["A_d_rel"] < 0.01 and d["A_s_rel"] < 0.01
+    return (f"(30 V, 10 V, θ=0, Ω=1): RK4 vs averaged A_d differ {d['A_d_rel']:.1e}, A_s {d['A_s_rel']:.1e} "
+            "(relative)", ok, "")
+
+
+def _c10(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    r = v["fig11_regions"]
+    vals = [r["a-2"], r["a+2"]]
+    return (f"regions at θ=−2, +2: {vals}", all(x == "A" for x in vals), "")
+
+
+def _c11(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    r = v["fig11_regions"]["b0"]
+    ff = v["force_factor"]
+    return (f"region {r}", r in ("B", "C"),
+            "" if r in ("B", "C") else f"no fold at 200 V² with N factor {ff:g}: the jump onset is ≈ 294 V² "
+            "(literal N); the paper's forcing is about twice as strong (equations.md §(c)7)")
+
+
+def _c12(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    r = v["fig11_regions"]
+    vals = [r["c-1"], r["c+1"]]
+    ok = all(x in ("C", "D") for x in vals)
+    return (f"regions at θ=−1, +1: {vals}; peak A_d/x0 = {v['fig11c_peak_A']:.3f}", ok,
+            "" if ok else f"the response stays far below pull-in (peak A1 = {v['fig11c_peak_A']:.2f} x0 with N "
+            f"factor {v['force_factor']:g}); equations.md §(c)7 finds no forcing reading that pulls in here")
+
+
+def _c13(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    r = v["fig14_regions"]
+    got = [r[k] for k in ("10,10", "30,10", "30,30", "40,40")]
+    ok = got == ["A", "B", "C", "D"]
+    return (f"(10,10) {got[0]}, (30,10) {got[1]}, (30,30) {got[2]}, (40,40) {got[3]}", ok,
+            "" if ok else f"with N factor {v['force_factor']:g} the forcing is too weak for the paper's regions "
+            "at (30,30) and (40,40) (equations.md §(c)7: R3 = 2N reproduces A–D in the averaged topology)")
+
+
+def _c14(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    d = v["feasibility_check"]
+    ok = d["cd_pull_in"] and d["ab_no_pull_in"]
+    return (f"points in C/D whose quasi-static sweeps pull in: {d['cd_detail']}; A/B points without pull-in: "
+            f"{d['ab_detail']}", ok, "consistency check: regions C/D (continued-response topology) pull in on a "
+            "quasi-static sweep, A/B do not, so only A and B are usable")
+
+
+def _c15(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    t = v["feasible_threshold_V"]
+    onset = v["jump_onset_V"]
+    ths = sorted(t, key=float)
+    txt = ", ".join(f"θ={k}: A∪B up to {t[k]:.2f} V, jump from {onset[k]:.2f} V" for k in ths)
+    shrink = all(t[k] < t["0"] for k in ths if k != "0")
+    h_shift = all(onset[k] < onset["0"] for k in ths if k != "0")
+    ok = shrink and h_shift
+    note = ("measured along the ray V_A = V_D (thresholds of the region classifier, bisected): the jump onset "
+            "(H) and the A∪B limit move to lower voltages; the DL shift needs the transition sets (Fig. 15)")
+    if not ok:
+        note += "; the feasible region does not shrink for every θ ≠ 0 in this model"
+    return (txt, ok, note)
+
+
+def _spread_note(sp: float) -> str:
+    return f"peak A_d spread {100 * sp:.1f} %"
+
+
+def _c16(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    s0, s2 = v["table2_spread"]["0"], v["table2_spread"]["2"]
+    ok = s0 < 0.1 and s2 < 0.1
+    return (f"θ=0 at 150 V²: {_spread_note(s0)}; θ=2 at 250 V²: {_spread_note(s2)}", ok,
+            "'nearly coincide' read as peak drive amplitudes within 10 %")
+
+
+def _c17(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    p = v["table2_peaks_um"]
+    return ("peak A_d (µm): θ=0 " + ", ".join(f"{x:.2f}" for x in p["0"]) + "; θ=2 "
+            + ", ".join(f"{x:.2f}" for x in p["2"]), None,
+            "case list (with √150, √250 V, equations.md §(c)17) computed in Fig. 17; see claim 16 for the test")
+
+
+def _c18(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    p = v["fig16_peaks_um"]
+    same = [p["10,10"], p["5,20"], p["20,5"]]
+    sp = (max(same) - min(same)) / max(same)
+    ok = p["8,8"] < min(same) and p["15,15"] > max(same) and sp < 0.1
+    return ("peak A_d (µm): " + ", ".join(f"{k}: {x:.2f}" for k, x in p.items()), ok,
+            f"100 V² cases spread {100 * sp:.1f} %; ordering by V_D·V_A expected")
+
+
+def _c19(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    a, om = v["fig18_ve_peak_um"], v["fig18_ve_peak_Omega"]
+    f = v["f_n_vs_theta_Hz"]
+    ad = v["fig18_theta_peak_um"]
+    ok = _monotone(a, +1) and _monotone(om, +1) and _monotone(f, -1) and _dip(ad)
+    return (f"peak A_d at V_E 10/15/20 V: {[round(x, 2) for x in a]} µm at Ω {[round(x, 4) for x in om]}; "
+            f"f_n(θ −2…2) = {[round(x, 1) for x in f]} Hz; peak A_d(θ) = {[round(x, 2) for x in ad]} µm", ok, "")
+
+
+def _c20(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    ad, as_ = v["fig18_theta_peak_um"], v["fig18_theta_peak_sense_um"]
+    ok = ad.index(max(ad)) == 0 and as_.index(max(as_)) == len(as_) - 1
+    return (f"peak A_d(θ) {[round(x, 2) for x in ad]} µm, peak A_s(θ) {[round(x, 3) for x in as_]} µm", ok,
+            "θ signs restored as in equations.md §(c)17")
+
+
+def _c21(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    r = v["fig19"]
+    txt = "; ".join(f"θ={k}: S = {x['S'] * 1e9:.3f} nm/(rad/s), δ_NL = {100 * x['dnl']:.3f} %" for k, x in r.items())
+    ok = all(x["dnl"] < 0.01 for x in r.values())
+    return (txt + " (V_E = 15 V, ω_z 0…50 rad/s, LSQ through the origin)", ok, "")
+
+
+def _c22(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    g = v["grid"]
+    ves, ths = g["VE"], g["theta"]
+    S, d = g["S"], g["dnl"]
+    rise = all(_monotone([S[i][j] for i in range(len(ves))], +1) and
+               _monotone([d[i][j] for i in range(len(ves))], +1) for j in range(len(ths)))
+    iv = ves.index(15.0) if 15.0 in ves else len(ves) // 2
+    S_th, d_th = S[iv], d[iv]
+    dip = _dip(S_th) and _dip(d_th)
+    neg = d_th[0] < d_th[-1]
+    ok = rise and dip and neg
+    return (f"at V_E = {ves[iv]:g} V vs θ {ths}: S = {[round(x * 1e9, 2) for x in S_th]} nm/(rad/s), δ_NL = "
+            f"{[round(100 * x, 3) for x in d_th]} %; rise with V_E at every θ: {rise}", ok, "")
+
+
+def _c23(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    var = v["peak_frequency_variation"]
+    return (f"sense-peak frequency varies {100 * var:.3f} % over 240–360 K", var < 0.01, "")
+
+
+def _c24(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    c240, c360 = v["change_240K"], v["change_360K"]
+    ok = abs(c360 - 0.10) <= 0.03 and abs(c240 + 0.215) <= 0.03
+    return (f"{100 * c360:+.2f} % at 360 K, {100 * c240:+.2f} % at 240 K (Table 1: 30 V, 10 V, θ = 0, "
+            f"ω_z = 50 rad/s)", ok,
+            "within 3 pp; ξ = 1/Q (ξ = 1/(2Q) would give ≈ −27 % / +27 %, equations.md §(c)6)" if ok else
+            "outside the 3 pp band")
+
+
+def _c25(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    g = v["grid"]
+    ves, ths, K = g["VE"], g["theta"], g["kappa"]
+    j0 = ths.index(0.0)
+    k_ve = [K[i][j0] for i in range(len(ves))]
+    iv = ves.index(15.0) if 15.0 in ves else len(ves) // 2
+    k_th = K[iv]
+    ok_ve = _hump(k_ve) and k_ve[-1] < max(k_ve)
+    ok_th = _hump(k_th) and k_th[0] < k_th[-1]
+    other = [ves[i] for i in range(len(ves)) if not (_hump(K[i]) and K[i][0] < K[i][-1])]
+    return (f"κ vs V_E {ves} at θ=0: {[round(x, 4) for x in k_ve]}; κ vs θ {ths} at V_E={ves[iv]:g} V: "
+            f"{[round(x, 4) for x in k_th]}", ok_ve and ok_th,
+            "" if not other else f"the θ trend (hump, κ(−θ) < κ(θ)) does not hold at V_E = {other} V; the "
+            "paper does not state Fig. 24b's V_E")
+
+
+def _c26(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    bad = v["table1_mismatch"]
+    return ("all Table-1 values equal the model defaults" if not bad else f"differs: {bad}", not bad, "")
+
+
+def _c27(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
+    s = v["K_T_slope_per_K"]
+    ok = s < 0 and abs(s / -5e-5 - 1) < 0.25
+    return (f"relative dK/dT of the surrogate = {s:.3e} 1/K (υ = −5e-5 1/K)", ok,
+            f"E(T) enters the dynamics only through K(θ,T), Γ(θ,T); this slope is {100 * (s / -5e-5 - 1):+.0f} % "
+            "from υ (K ∝ E would give 0 %)" + ("" if ok else "; more than 25 % off"))
+
+
+_EVALUATORS: dict[int, tuple[tuple[str, ...], Evaluator]] = {
+    1: (("F_re_20um_N",), _c1), 2: ((), _c2), 3: (("K_cubic_resid",), _c3), 4: (("geometry_um",), _c4),
+    5: (("taylor_max_error",), _c5), 6: (("barrier_vs_theta",), _c6), 7: (("Xp_vs_vd",), _c7),
+    8: (("Xp_vs_theta",), _c8), 9: (("rk4_vs_slowflow",), _c9), 10: (("fig11_regions",), _c10),
+    11: (("fig11_regions",), _c11), 12: (("fig11_regions",), _c12), 13: (("fig14_regions",), _c13),
+    14: (("feasibility_check",), _c14), 15: (("feasible_threshold_V",), _c15),
+    16: (("table2_spread",), _c16), 17: (("table2_peaks_um",), _c17), 18: (("fig16_peaks_um",), _c18),
+    19: (("fig18_ve_peak_um", "fig18_theta_peak_um"), _c19), 20: (("fig18_theta_peak_um",), _c20),
+    21: (("fig19",), _c21), 22: (("grid",), _c22), 23: (("peak_frequency_variation",), _c23),
+    24: (("change_240K",), _c24), 25: (("grid",), _c25), 26: (("table1_mismatch",), _c26),
+    27: (("K_T_slope_per_K",), _c27),
+}
+
+
+def evaluate_claims(values: Mapping[str, Any]) -> list[ClaimResult]:
+    """Evaluate all 27 claims from the report's computed `values` (missing inputs → not evaluated)."""
+    out = []
+    for number, text in CLAIMS:
+        keys, fn = _EVALUATORS[number]
+        missing = _need(values, *keys)
+        if missing is not None:
+            out.append(ClaimResult(number, text, "—", None, missing))
+            continue
+        try:
+            computed, agrees, note = fn(values)
+        except (KeyError, ValueError, IndexError, TypeError) as err:
+            computed, agrees, note = "—", None, f"evaluation failed: {type(err).__name__}: {err}"
+        out.append(ClaimResult(number, text, computed, None if agrees is None else bool(agrees), note))
+    return out
+
+
+def write_claims(results: list[ClaimResult], out_dir: Path, header: Mapping[str, Any]) -> tuple[Path, Path]:
+    """claims.json (schema gyrobeam/claims v1) and claims.md in `out_dir`."""
+    out_dir = Path(out_dir)
+    doc = {"schema": "gyrobeam/claims", "schema_version": 1, **header,
+           "summary": {k: sum(1 for r in results if r.verdict == k) for k in ("agrees", "DISAGREES",
+                                                                              "not evaluated")},
+           "claims": [{**asdict(r), "verdict": r.verdict} for r in results]}
+    pj = out_dir / "claims.json"
+    pj.write_text(json.dumps(doc, indent=1, allow_nan=False))
+    lines = ["# Claims of Zhang et al. 2022 versus this reproduction", ""]
+    lines += [f"- {k}: {v}" for k, v in header.items() if not isinstance(v, (dict, list))]
+    s = doc["summary"]
+    lines += ["", f"**{s['agrees']} agree, {s['DISAGREES']} disagree, {s['not evaluated']} not evaluated.**", "",
+              "| # | claim | computed | verdict | why / note |", "|---|---|---|---|---|"]
+    esc = lambda t: str(t).replace("|", "\\|").replace("\n", " ")   # noqa: E731
+    for r in results:
+        lines.append(f"| {r.number} | {esc(r.claim)} | {esc(r.computed)} | {r.verdict} | {esc(r.note)} |")
+    pm = out_dir / "claims.md"
+    pm.write_text("\n".join(lines) + "\n")
+    return pj, pm
