@@ -573,10 +573,11 @@ def _jsonable(o: Any) -> Any:
 # Comparison across surrogates
 # ---------------------------------------------------------------------------------------------------
 
-def compare_surrogates(refs: Sequence[str], *, store: str | Path | None = None,
+def compare_surrogates(refs: Sequence[Any], *, store: str | Path | None = None,
                        force_factor: float = 1.0) -> dict[str, dict[str, Any]]:
-    """Headline conclusions per surrogate: natural frequency, pull-in amplitude, regions, S, δ_NL, κ,
-    temperature changes and the A∪B threshold along V_A = V_D."""
+    """Headline conclusions per surrogate (reference string or surrogate object): natural frequency,
+    K and Γ, pull-in amplitude, regions of the Fig. 14 points, S and δ_NL, temperature changes and κ.
+    Keyed by each surrogate's exact ``name@version``."""
     import surrogate
 
     from dynamics.pullin import static_pull_in
@@ -587,7 +588,7 @@ def compare_surrogates(refs: Sequence[str], *, store: str | Path | None = None,
     params = GyroscopeParameters(force_factor=force_factor)
     table: dict[str, dict[str, Any]] = {}
     for ref in refs:
-        s = surrogate.load(ref, store=store)
+        s = surrogate.load(ref, store=store) if isinstance(ref, str) else ref
 
         def model(**op: Any) -> GyroscopeModel:
             base = dict(theta_deg=0.0, temperature_K=300.0, vd_V=30.0, va_V=10.0, omega_z_rad_per_s=50.0)
@@ -614,7 +615,7 @@ def compare_surrogates(refs: Sequence[str], *, store: str | Path | None = None,
         row["change_%_360K"] = None if t.change_at_360K is None else 100 * t.change_at_360K
         row["kappa(Table 1, 240/300/360 K)"] = t.kappa
         row["surrogate"] = s.ref
-        table[ref] = row
+        table[str(s.ref)] = row
     return table
 
 
