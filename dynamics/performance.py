@@ -23,13 +23,13 @@ import json
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
-from dynamics.errors import DynamicsError, NoBarrierError, ParameterError
+from dynamics.errors import NoBarrierError, ParameterError
 from dynamics.model import GyroscopeModel, GyroscopeParameters, NondimParams
 from dynamics.pullin import pull_in_point
 from dynamics.slowflow import FORCE_MODELS, SlowFlow
@@ -479,16 +479,3 @@ def add_subcommands(subparsers: Any) -> None:
     p.add_argument("--direction", choices=("up", "down"), default="up",
                    help="how the drive reaches the working frequency (default up)")
     p.set_defaults(func=_cmd_sensitivity)
-
-
-def run_cli(argv: Sequence[str] | None, register: Any) -> int:
-    """Stand-alone runner for one module's subcommands (used by tests until dynamics._cli calls us)."""
-    parser = argparse.ArgumentParser(prog="python -m dynamics")
-    sub = parser.add_subparsers(dest="command", required=True)
-    register(sub)
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args))
-    except (DynamicsError, ValueError, OSError) as err:    # SurrogateError subclasses ValueError
-        parser.exit(1, f"dynamics: error: {err}\n")
-    return 1

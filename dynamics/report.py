@@ -651,7 +651,8 @@ def _write_comparison(table: dict[str, dict[str, Any]], out: Path) -> dict[str, 
 
 def _cmd_report(args: argparse.Namespace) -> int:
     if not logging.getLogger().handlers:
-        logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+        logging.basicConfig(format="%(levelname)s %(name)s: %(message)s")
+    log.setLevel(logging.INFO)             # progress of the long report on stderr, one line per step
     compare = list(args.compare or [])
     res = build_report(args.out, surrogate_ref=args.surrogate, store=args.store, fast=args.fast,
                        force_factor=args.force_factor, only=args.only, compare=compare)

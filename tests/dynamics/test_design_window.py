@@ -10,11 +10,12 @@ import json
 import numpy as np
 import pytest
 
-from dynamics.design_window import (add_subcommands, classify_chip, design_window, region_classifier,
+from dynamics._cli import main
+from dynamics.design_window import (classify_chip, design_window, region_classifier,
                                     spot_check)
 from dynamics.errors import ParameterError
 from dynamics.model import GyroscopeModel
-from dynamics.performance import run_cli, sensitivity
+from dynamics.performance import sensitivity
 
 GRID = np.array([10.0, 25.0, 40.0])
 
@@ -79,9 +80,9 @@ def test_bad_inputs():
 
 def test_cli_design_window_json(tmp_path, capsys):
     png = tmp_path / "window.png"
-    code = run_cli(["design-window", "--vd-range", "10", "40", "--va-range", "10", "40", "--points", "2",
+    code = main(["design-window", "--vd-range", "10", "40", "--va-range", "10", "40", "--points", "2",
                     "--theta-samples", "1", "--theta-spread", "0", "--t-samples", "1", "--t-min", "300",
-                    "--spot-checks", "0", "--plot", str(png), "--json"], add_subcommands)
+                    "--spot-checks", "0", "--plot", str(png), "--json"])
     data = json.loads(capsys.readouterr().out)
     assert code == 0 and data["feasible"][0][0] is True and data["feasible"][1][1] is False
     assert png.stat().st_size > 10_000

@@ -15,7 +15,8 @@ import pytest
 
 from dynamics.errors import ParameterError
 from dynamics.model import GyroscopeModel
-from dynamics.performance import (add_subcommands, coriolis_gain_per_rate, fit_sensitivity, run_cli,
+from dynamics._cli import main
+from dynamics.performance import (coriolis_gain_per_rate, fit_sensitivity,
                                   sensitivity, slowflow_sweep)
 from dynamics.timedomain import frequency_sweep
 
@@ -156,7 +157,7 @@ def test_pulled_in_working_point_reports_no_sensitivity():
 
 
 def test_cli_sensitivity_json(capsys):
-    assert run_cli(["sensitivity", "--vd", "30", "--va", "10", "--theta", "0", "--json"], add_subcommands) == 0
+    assert main(["sensitivity", "--vd", "30", "--va", "10", "--theta", "0", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["S_m_per_rad_s"] == pytest.approx(5.73e-8, rel=0.01)
     assert 0 <= data["nonlinearity"] < 0.05 and data["surrogate"] == "zhang2022@1"
@@ -170,7 +171,7 @@ def test_cli_sensitivity_json(capsys):
 ])
 def test_cli_bad_input_is_one_line_exit_1(argv, match, capsys):
     with pytest.raises(SystemExit) as exc:
-        run_cli(["sensitivity", *argv], add_subcommands)
+        main(["sensitivity", *argv])
     assert exc.value.code == 1
     err = capsys.readouterr().err
     assert match in err and "Traceback" not in err and err.count("\n") == 1

@@ -12,7 +12,7 @@ import surrogate
 from dynamics import report
 from dynamics.claims import CLAIMS, evaluate_claims
 from dynamics.errors import ParameterError
-from dynamics.performance import run_cli
+from dynamics._cli import main
 
 
 def test_claim_list_is_the_27_claims_and_nothing_is_evaluated_without_values():
@@ -23,7 +23,7 @@ def test_claim_list_is_the_27_claims_and_nothing_is_evaluated_without_values():
 
 
 def test_only_fig19_writes_its_figure_and_claims_files(tmp_path, capsys):
-    code = run_cli(["report", "--out", str(tmp_path), "--only", "fig19", "--json"], report.add_subcommands)
+    code = main(["report", "--out", str(tmp_path), "--only", "fig19", "--json"])
     assert code == 0
     out = json.loads(capsys.readouterr().out)
     assert (tmp_path / "fig19_sensitivity_fit.png").stat().st_size > 10_000
@@ -87,7 +87,7 @@ def test_unknown_figure_id_is_refused(tmp_path):
 
 @pytest.mark.slow
 def test_fast_report_produces_every_fast_figure_and_the_claims(tmp_path, capsys):
-    code = run_cli(["report", "--out", str(tmp_path), "--fast"], report.add_subcommands)
+    code = main(["report", "--out", str(tmp_path), "--fast"])
     assert code == 0
     figs = json.loads((tmp_path / "figures.json").read_text())["figures"]
     for fid, s in figs.items():

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 from dynamics.model import GyroscopeModel, GyroscopeParameters
-from dynamics.performance import run_cli
-from dynamics.temperature import add_subcommands, temperature_stability
+from dynamics._cli import main
+from dynamics.temperature import temperature_stability
 
 T5 = (240.0, 270.0, 300.0, 330.0, 360.0)
 
@@ -86,8 +86,8 @@ def test_claim25_kappa_vs_theta_at_15V_interior_maximum_and_smaller_for_negative
 
 
 def test_cli_temperature_stability_json(capsys):
-    code = run_cli(["temperature-stability", "--vd", "30", "--va", "10", "--theta", "0", "--t-step", "60",
-                    "--json"], add_subcommands)
+    code = main(["temperature-stability", "--vd", "30", "--va", "10", "--theta", "0", "--t-step", "60",
+                    "--json"])
     assert code == 0
     data = json.loads(capsys.readouterr().out)
     assert data["temperature_K"] == [240.0, 300.0, 360.0]
@@ -98,6 +98,6 @@ def test_cli_temperature_stability_json(capsys):
 
 def test_out_of_domain_temperature_is_a_clear_error(capsys):
     with pytest.raises(SystemExit) as exc:
-        run_cli(["temperature-stability", "--vd", "30", "--va", "10", "--t-min", "200"], add_subcommands)
+        main(["temperature-stability", "--vd", "30", "--va", "10", "--t-min", "200"])
     assert exc.value.code == 1
     assert "temperature" in capsys.readouterr().err
