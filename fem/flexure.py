@@ -30,7 +30,7 @@ from fem.geometry import PAPER_LAYOUT, FlexureLayout, TrapezoidSection
 from fem.material import DEFAULT_POISSON_RATIO, E0_PA, Material, check_temperature
 from fem.mesh import MeshDivisions, mesh_divisions
 
-__all__ = ["PAPER_DISPLACEMENTS_M", "FlexureResult", "solve_flexure_system", "flexure_models"]
+__all__ = ["PAPER_DISPLACEMENTS_M", "FlexureResult", "solve_flexure_system", "solve_flexure_units", "flexure_models"]
 
 logger = logging.getLogger(__name__)
 
@@ -113,7 +113,7 @@ def solve_flexure_system(theta_deg: float, temperature_K: float, *, mesh: str | 
                          calibration: Calibration | None = None,
                          displacement_m: ArrayLike = PAPER_DISPLACEMENTS_M,
                          newton: NewtonSettings = NewtonSettings(),
-                         layout: FlexureLayout = PAPER_LAYOUT, _units: list | None = None) -> FlexureResult:
+                         layout: FlexureLayout = PAPER_LAYOUT) -> FlexureResult:
     """Solve the x-suspension at (θ, T) under displacement control and fit F = K x + Γ x³.
 
     Parameters
@@ -157,6 +157,18 @@ def solve_flexure_system(theta_deg: float, temperature_K: float, *, mesh: str | 
     >>> 330 < r.K_N_per_m < 360
     True
     """
+    return solve_flexure_units(theta_deg, temperature_K, mesh=mesh, thermal_strain=thermal_strain,
+                               poisson_ratio=poisson_ratio, calibration=calibration, displacement_m=displacement_m,
+                               newton=newton, layout=layout)[0]
+
+
+def solve_flexure_units(theta_deg: float, temperature_K: float, *, mesh: str | MeshDivisions = "default",
+                        thermal_strain: bool = False, poisson_ratio: float = DEFAULT_POISSON_RATIO,
+                        calibration: Calibration | None = None, displacement_m: ArrayLike = PAPER_DISPLACEMENTS_M,
+                        newton: NewtonSettings = NewtonSettings(), layout: FlexureLayout = PAPER_LAYOUT
+                        ) -> tuple[FlexureResult, list[tuple[BeamModel, BeamPathResult, Material]]]:
+    """As `solve_flexure_system`, also returning (model, path result, material) of the external beam
+    and the internal segment (final states for field output)."""
     t0 = time.perf_counter()
     T = check_temperature(temperature_K)
     x = _check_displacements(displacement_m)
@@ -174,12 +186,10 @@ def solve_flexure_system(theta_deg: float, temperature_K: float, *, mesh: str | 
     ext: BeamPathResult = external.solve_path(x, material, support_scale=scale, newton=newton)
     logger.info("internal segment (%d dof)", internal.n_dofs)
     inn: BeamPathResult = internal.solve_path(x, material, support_scale=scale, newton=newton)
-    if _units is not None:
-        _units.extend([(external, ext, material, scale), (internal, inn, material, scale)])
     force = layout.external_beams * ext.force_N + layout.internal_segments * inn.force_N
     K, G, rms = fit_cubic_stiffness(x, force)
     its = [max(a, b) for a, b in zip(ext.newton_iterations, inn.newton_iterations)]
-    return FlexureResult(
+    result = FlexureResult(
         theta_deg=theta, temperature_K=T, displacement_m=x, force_N=force, K_N_per_m=K, Gamma_N_per_m3=G,
         fit_rms_residual_N=rms, newton_iterations=its, success=True,
         message=f"converged: {len(x)} displacement steps, max {max(its)} Newton iterations per step, "
@@ -195,3 +205,4 @@ def solve_flexure_system(theta_deg: float, temperature_K: float, *, mesh: str | 
                      "series_spring_theta_scaling": cal.series_spring_theta_scaling,
                      "series_spring_at_theta_N_per_m": cal.series_spring_at(theta), "sha256": cal.sha256},
         wall_s=time.perf_counter() - t0)
+    return result, [(external, ext, material), (internal, inn, material)]

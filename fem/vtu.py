@@ -10,9 +10,10 @@ from skfem.io.meshio import to_meshio
 
 from fem.beam import BeamModel
 from fem.calibration import Calibration
-from fem.flexure import FlexureResult, solve_flexure_system
+from fem.flexure import FlexureResult, solve_flexure_units
 from fem.kernel import _stress
 from fem.material import Material
+from fem.mesh import MeshDivisions
 
 __all__ = ["write_flexure_vtu", "beam_fields"]
 
@@ -45,13 +46,12 @@ def write_flexure_vtu(path: str | Path, result: FlexureResult, *, calibration: C
     field ``displacement_m``; cell fields ``cauchy_stress_Pa``, ``von_mises_stress_Pa``, ``unit``
     (0 external, 1 internal). Geometry is the *deformed* configuration.
     """
-    units: list = []
-    solve_flexure_system(result.theta_deg, result.temperature_K, mesh=_mesh_from(result),
-                         thermal_strain=result.thermal_strain, poisson_ratio=result.poisson_ratio,
-                         calibration=calibration, displacement_m=result.displacement_m, _units=units)
+    _, units = solve_flexure_units(result.theta_deg, result.temperature_K, mesh=MeshDivisions(**result.mesh),
+                                   thermal_strain=result.thermal_strain, poisson_ratio=result.poisson_ratio,
+                                   calibration=calibration, displacement_m=result.displacement_m)
     points, cells, disp, voigt, vm, unit = [], [], [], [], [], []
     offset = 0
-    for k, (model, path_result, material, _) in enumerate(units):
+    for k, (model, path_result, material) in enumerate(units):
         u, fields = beam_fields(model, path_result.final_state, material)
         m = to_meshio(model.mesh)
         shift = np.array([0.0, 100e-6 * k, 0.0])
@@ -69,9 +69,3 @@ def write_flexure_vtu(path: str | Path, result: FlexureResult, *, calibration: C
     path = Path(path)
     meshio.write(path, out)
     return path
-
-
-def _mesh_from(result: FlexureResult):
-    from fem.mesh import MeshDivisions
-
-    return MeshDivisions(**result.mesh)
