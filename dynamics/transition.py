@@ -180,10 +180,14 @@ class TransitionSets:
 # Seeds from region changes
 # ---------------------------------------------------------------------------------------------------
 
+#: Finer steps for the response that supplies an initial guess (closest approach of two curves).
+_GUESS_OPTIONS = ContinuationOptions(ds_initial=1e-3, ds_max=4e-3)
+
+
 def _response(model_at: Callable[[float], Any], v: float, window: tuple[float, float],
-              force_model: str) -> FrequencyResponse:
+              force_model: str, options: ContinuationOptions | None = None) -> FrequencyResponse:
     return frequency_response(model_at(v), omega_range=window, force_model=force_model, multistart=False,
-                              sense=False)
+                              sense=False, options=options)
 
 
 def _guess(kind: str, resp: FrequencyResponse) -> Array | None:
@@ -244,7 +248,9 @@ def _seeds_on_ray(model_at: Callable[[float], Any], window: tuple[float, float],
             log.warning("region jumps %s -> %s between V=%.3f and %.3f; no single transition set", r0, r1, lo, hi)
             seeds.append({"from": r0, "to": r1, "v_V": hi, "kind": None})
             continue
-        guess = _guess(kind, _response(model_at, hi, window, force_model))
+        # 0.1 % inside the later region: near a pinch a coarse continuation may hop between the two
+        # close curves, so the bisected threshold is only good to about that
+        guess = _guess(kind, _response(model_at, hi * 1.001, window, force_model, _GUESS_OPTIONS))
         seeds.append({"from": r0, "to": r1, "v_V": hi, "kind": kind, "guess": guess})
     return seeds
 
