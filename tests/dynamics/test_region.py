@@ -93,3 +93,17 @@ def test_regions_agree_with_slow_flow_sweeps():
         jumps = sum(int(s.jumped[1:].sum()) for s in sweeps)
         assert pulled == {"A": 0, "B": 0, "C": 1, "D": 2}[region]
         assert (jumps > 0) == (region != "A")
+
+
+@pytest.mark.slow
+def test_regions_agree_with_rk_sweeps():
+    """RK4 sweeps of eq. (17) (exact forces, 86 stations on Ω ∈ [0.95, 1.12]): pull-in on no sweep in
+    A and B, on exactly one in C (the up-sweep, at its jump), on both in D."""
+    from dynamics.timedomain import frequency_sweep
+
+    omega = np.linspace(0.95, 1.12, 86)
+    for (vd, va), region in zip(FIG14_POINTS, "ABCD"):
+        m = GyroscopeModel(GyroscopeParameters(force_factor=PAPER_FORCE_FACTOR), vd_V=vd, va_V=va)
+        pulled = [frequency_sweep(m, omega, direction=d).pulled_in for d in ("up", "down")]
+        assert pulled == {"A": [False, False], "B": [False, False], "C": [True, False],
+                          "D": [True, True]}[region]
