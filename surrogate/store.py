@@ -293,6 +293,7 @@ class SurrogateStore:
             (staging / CHECKSUMS).write_text(f"{_sha256_hex(raw)}  {DOCUMENT}\n", encoding="ascii")
             for f in (DOCUMENT, CHECKSUMS):
                 os.chmod(staging / f, 0o444)
+            os.chmod(staging, 0o755)  # mkdtemp makes it 0o700; a store is shared read-only
             target = self.version_dir(name, version)
             try:
                 if target.exists():
