@@ -126,6 +126,11 @@ def test_bad_requests_answer_4xx_json(server, method, path, expected):
     assert b"root:" not in body  # never a file from outside the store
 
 
+def test_head_answers_headers_only(server):
+    status, body = _raw(server, "HEAD", "/health")
+    assert status == 200 and body == b""
+
+
 def test_a_malformed_request_line_is_a_4xx_json_answer(server):
     import socket
 
