@@ -653,3 +653,7 @@ def add_subcommands(subparsers: Any) -> None:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="also save a plot")
     p.set_defaults(func=_cmd_response)
+
+    from dynamics._avg_figures import add_figures_subcommand
+
+    add_figures_subcommand(subparsers)

@@ -147,3 +147,10 @@ def test_response_cli_plot(tmp_path, capsys):
     png = tmp_path / "resp.png"
     assert main(["response", "--vd", "20", "--va", "10", "--no-multistart", "--plot", str(png)]) == 0
     assert png.stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_averaging_figures_cli(tmp_path, capsys):
+    assert main(["averaging-figures", "--out", str(tmp_path), "--rk-points", "0", "--no-sets"]) == 0
+    names = sorted(p.name for p in tmp_path.glob("*.png"))
+    assert "fig14_C.png" in names and "fig11b.png" in names and len(names) == 9
