@@ -67,32 +67,45 @@ def force_displacement_plot(surrogate: StiffnessSurrogate, reference: StiffnessS
 
 def stiffness_plot(surrogate: StiffnessSurrogate, reference: StiffnessSurrogate,
                    campaign: Campaign | None, path: Path) -> Path:
-    """Draw Fig. 7 to `path` (PNG): K and Γ versus θ at three temperatures."""
+    """Draw Fig. 7 to `path` (PNG): K and Γ versus θ at three temperatures (top), and their relative
+    difference from the reference in % (bottom; FEM points too)."""
     import matplotlib.pyplot as plt
 
     lo, hi = surrogate.domain["theta_deg"]
     theta = np.linspace(lo, hi, 201)
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), constrained_layout=True)
+    fig, grid = plt.subplots(2, 2, figsize=(11, 7.5), constrained_layout=True, sharex=True,
+                             gridspec_kw={"height_ratios": [2, 1]})
+    axes, diff_axes = grid[0], grid[1]
     table = campaign.stiffness if campaign is not None else None
     for k, temp in enumerate(_clip(surrogate, "temperature_K", FIG_TEMPERATURE_K)):
         color = f"C{k}"
         ours = surrogate.evaluate(theta, temp)
         theirs = reference.evaluate(theta, temp, extrapolate=True)
-        for ax, key, scale in ((axes[0], "K_N_per_m", 1.0), (axes[1], "Gamma_N_per_m3", 1e-10)):
+        for ax, dax, key, scale in ((axes[0], diff_axes[0], "K_N_per_m", 1.0),
+                                    (axes[1], diff_axes[1], "Gamma_N_per_m3", 1e-10)):
             if table is not None:
                 t_near = _nearest(table["temperature_K"], temp)
                 rows = table["temperature_K"] == t_near
                 ax.plot(table["theta_deg"][rows], table[key][rows] * scale, "o", ms=3, color=color,
                         label=f"FEM, T = {t_near:.0f} K")
+                published = getattr(reference.evaluate(table["theta_deg"][rows], t_near, extrapolate=True), key)
+                dax.plot(table["theta_deg"][rows], 100 * (table[key][rows] / published - 1), "o", ms=3, color=color)
             ax.plot(theta, getattr(ours, key) * scale, "-", color=color, label=f"{surrogate.ref}, {temp:.0f} K")
             ax.plot(theta, getattr(theirs, key) * scale, "--", color=color, label=f"{reference.ref}, {temp:.0f} K")
+            dax.plot(theta, 100 * (getattr(ours, key) / getattr(theirs, key) - 1), "-", color=color,
+                     label=f"{temp:.0f} K")
     axes[0].set_ylabel("K [N/m]")
     axes[1].set_ylabel("Γ [10¹⁰ N/m³]")
     for ax, title in zip(axes, ("(a) linear stiffness", "(b) cubic stiffness")):
-        ax.set_xlabel("inclination θ [deg]")
         ax.set_title(title)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
+    for dax, symbol in zip(diff_axes, ("K", "Γ")):
+        dax.set_xlabel("inclination θ [deg]")
+        dax.set_ylabel(f"{symbol} / {symbol}[{reference.ref}] − 1 [%]")
+        dax.axhline(0.0, color="k", lw=0.6)
+        dax.grid(alpha=0.3)
+        dax.legend(fontsize=7)
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
