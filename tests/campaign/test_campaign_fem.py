@@ -71,7 +71,7 @@ def test_quick_grid_runs_and_exports(quick_run):
     assert manifest["git_commit"] and manifest["versions"]["scikit-fem"]
 
 
-def test_e_scaling_matches_explicit_fem_solves(tmp_path):
+def test_e_scaling_matches_explicit_fem_solves(tmp_path, capsys):
     """Rows written by E(T)/E0 scaling of the 300 K solve equal explicit FE solves at 240 and 360 K.
 
     Without thermal strain the residual and tangent both scale with E, so Newton takes identical steps;
@@ -82,7 +82,10 @@ def test_e_scaling_matches_explicit_fem_solves(tmp_path):
         cfg = write_config(tmp_path / mode, theta="[1.0]", temperature="[240.0, 360.0]", mode=mode, extra_model="")
         (cfg.parent / "calibration.json").write_bytes(CALIBRATION.read_bytes())
         out = tmp_path / f"out-{mode}"
-        assert _cli_main(["campaign", "run", str(cfg), "--out", str(out), "--quiet"]) == 0
+        assert _cli_main(["campaign", "run", str(cfg), "--out", str(out)]) == 0
+        captured = capsys.readouterr()
+        assert "2/2 cases" in captured.err and captured.err.rstrip().endswith("done")  # progress bar on stderr
+        assert json.loads(captured.out)["written"] == 2  # the run summary on stdout
         with open(out / "forces.csv", newline="") as fh:
             rows[mode] = np.array([[float(v) for v in r.values()] for r in csv.DictReader(fh)])
     np.testing.assert_array_equal(rows["e_scaling"][:, :3], rows["explicit"][:, :3])
