@@ -16,7 +16,7 @@ file. The format (TOML shown; JSON with the same structure is accepted too)::
     [model]
     mesh = "default"                  # coarse | default | fine
     thermal_strain = false
-    poisson_ratio = 0.22              # optional: omitted means the FEM's documented default
+    poisson_ratio = 0.28              # optional: omitted means the FEM's documented default
     calibration = "../calibration/flexure_calibration.json"   # relative to this file
 
     [solve]

@@ -10,7 +10,7 @@ class CampaignError(RuntimeError):
 
 
 class ConfigError(ValueError):
-    """A campaign config is malformed; the message names the offending key and what is allowed."""
+    """A campaign config (or a runner parameter) is invalid; the message names the key and what is allowed."""
 
 
 class StoreConflictError(CampaignError):

@@ -18,7 +18,7 @@ import logging
 from abc import ABC, abstractmethod
 from typing import Any, Callable, Iterator, Sequence
 
-from fem.campaign.errors import CampaignError
+from fem.campaign.errors import CampaignError, ConfigError
 
 __all__ = ["Executor", "SerialExecutor", "ProcessPoolExecutor", "DaskExecutor", "make_executor"]
 
@@ -66,7 +66,7 @@ class ProcessPoolExecutor(Executor):
 
     def __init__(self, workers: int):
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ValueError(f"The 'workers' parameter of ProcessPoolExecutor must be an int >= 1. Got {workers!r} instead.")
+            raise ConfigError(f"The 'workers' parameter of ProcessPoolExecutor must be an int >= 1. Got {workers!r} instead.")
         self.workers = workers
         self._pool: cf.ProcessPoolExecutor | None = None
 

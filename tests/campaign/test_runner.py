@@ -213,3 +213,10 @@ def test_solver_code_change_gives_new_keys_and_refuses_resume(tmp_path, small_co
     run_campaign(small_config, tmp_path / "new", backend=fake_backend)
     old = {p.name for p in (out / "cases").iterdir()}
     assert old.isdisjoint(p.name for p in (tmp_path / "new" / "cases").iterdir())
+
+
+def test_process_pool_worker_count_is_validated():
+    from fem.campaign import ConfigError
+
+    with pytest.raises(ConfigError, match="'workers' parameter of ProcessPoolExecutor must be an int >= 1. Got 0"):
+        ProcessPoolExecutor(0)
