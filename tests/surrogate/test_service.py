@@ -136,7 +136,10 @@ def test_a_malformed_request_line_is_a_4xx_json_answer(server):
 
     with socket.create_connection(server, timeout=20) as sock:
         sock.sendall(b"GARBAGE\r\n\r\n")
-        reply = sock.recv(65536).decode()
+        chunks = []
+        while chunk := sock.recv(65536):  # the server closes the connection after an error
+            chunks.append(chunk)
+        reply = b"".join(chunks).decode()
     assert reply.startswith("HTTP/1.") and " 400 " in reply.splitlines()[0]
     assert '"error"' in reply
 
