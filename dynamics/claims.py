@@ -291,7 +291,10 @@ def _c24(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
     return (f"{100 * c360:+.2f} % at 360 K, {100 * c240:+.2f} % at 240 K (Table 1: 30 V, 10 V, θ = 0, "
             f"ω_z = 50 rad/s)", ok,
             "within 3 pp; ξ = 1/Q (ξ = 1/(2Q) would give ≈ −27 % / +27 %, equations.md §(c)6)" if ok else
-            "outside the 3 pp band")
+            "outside the 3 pp band: the change is set by the fractional stiffness drop K(T)/K(300 K) − 1 (the drive "
+            f"detunes from ω_x(T)); this surrogate's dK/dT/K = {v.get('K_T_slope_per_K', float('nan')):.3g} 1/K "
+            "against −6.06e-5 1/K in the published fit (which is 21 % steeper than its own υ = −5e-5 1/K); "
+            "tests/dynamics/test_temperature.py checks that this alone explains the difference")
 
 
 def _c25(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:

@@ -599,11 +599,20 @@ def compare_surrogates(refs: Sequence[Any], *, store: str | Path | None = None,
         for th in (-2.0, 0.0, 2.0):
             row[f"f_x_Hz(θ={th:g})"] = model(theta_deg=th).f_x_Hz
         row["K_N_per_m(θ=0)"] = model().K_N_per_m
+        k240, k360 = (model(temperature_K=t).K_N_per_m for t in (240.0, 360.0))
+        row["dK/dT / K (1/K, θ=0)"] = (k360 - k240) / (120.0 * model().K_N_per_m)
         row["Gamma_N_per_m3(θ=0)"] = model().Gamma_N_per_m3
         for th in (-2.0, 0.0, 2.0):
             row[f"A_p_um(30 V, θ={th:g})"] = static_pull_in(model(theta_deg=th)).A_p_m * 1e6
         row["regions θ=0 (10,10),(30,10),(30,30),(40,40)"] = "".join(
             classify_region(model(vd_V=vd, va_V=va).nondim).region for vd, va in FIG14_POINTS)
+        for th in (0.0, 2.0):
+            lo, hi = 15.0, 60.0                   # A∪B limit along V_A = V_D, bisected to 0.1 V
+            while hi - lo > 0.1:
+                mid = 0.5 * (lo + hi)
+                ok = classify_region(model(vd_V=mid, va_V=mid, theta_deg=th).nondim).region in ("A", "B")
+                lo, hi = (mid, hi) if ok else (lo, mid)
+            row[f"A∪B limit V_A=V_D (V, θ={th:g})"] = 0.5 * (lo + hi)
         r = sensitivity(model())
         row["S_nm_per_rad_s(Table 1)"] = r.S_m_per_rad_s * 1e9 if r.success else None
         row["nonlinearity_%(Table 1)"] = 100 * r.nonlinearity if r.success else None
@@ -629,17 +638,22 @@ def _write_comparison(table: dict[str, dict[str, Any]], out: Path) -> dict[str, 
     def cell(v: Any) -> str:
         return f"{v:.5g}" if isinstance(v, float) else str(v)
 
+    def change(k: str, a: Any, b: Any) -> str:
+        if isinstance(a, float) and isinstance(b, float):
+            if "%" in k:                                   # already a percentage: difference in points
+                return f"{b - a:+.2f} pp"
+            return f"{100 * (b / a - 1):+.2f} %" if a != 0 else "—"
+        return "same" if a == b else "differs"
+
+    names = [table[r]["surrogate"] for r in refs]
     lines = ["# How far conclusions move between stiffness surrogates", "",
-             "| quantity | " + " | ".join(table[r]["surrogate"] for r in refs) + " | change |",
-             "|---|" + "---|" * (len(refs) + 1)]
+             f"Reference column: {names[0]}; Δ columns are relative changes (pp for quantities already in %).", "",
+             "| quantity | " + " | ".join(names) + "".join(f" | Δ {n}" for n in names[1:]) + " |",
+             "|---|" + "---|" * (2 * len(refs) - 1)]
     for k in keys:
         vals = [table[r][k] for r in refs]
-        ch = ""
-        if len(vals) >= 2 and all(isinstance(v, float) for v in vals[:2]) and vals[0] != 0:
-            ch = f"{100 * (vals[1] / vals[0] - 1):+.2f} %"
-        elif len(vals) >= 2:
-            ch = "same" if vals[0] == vals[1] else "differs"
-        lines.append(f"| {k} | " + " | ".join(cell(v) for v in vals) + f" | {ch} |")
+        lines.append(f"| {k} | " + " | ".join(cell(v) for v in vals)
+                     + "".join(f" | {change(k, vals[0], v)}" for v in vals[1:]) + " |")
     pm = out / "comparison.md"
     pm.write_text("\n".join(lines) + "\n")
     return {"comparison_json": str(pj), "comparison_md": str(pm)}

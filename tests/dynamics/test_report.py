@@ -77,7 +77,7 @@ def test_comparison_table_moves_the_natural_frequency_by_sqrt_of_stiffness(tmp_p
     assert b["S_nm_per_rad_s(Table 1)"] < a["S_nm_per_rad_s(Table 1)"]
     paths = report._write_comparison(table, tmp_path)
     md = (tmp_path / "comparison.md").read_text()
-    assert "+4.88 %" in md and paths["comparison_json"].endswith("comparison.json")
+    assert "| +4.88 %" in md and "pp" in md and paths["comparison_json"].endswith("comparison.json")
 
 
 def test_unknown_figure_id_is_refused(tmp_path):

@@ -8,6 +8,7 @@ tolerance is 3 percentage points; the reference notes (equations.md §(c)6) pred
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -101,3 +102,29 @@ def test_out_of_domain_temperature_is_a_clear_error(capsys):
         main(["temperature-stability", "--vd", "30", "--va", "10", "--t-min", "200"])
     assert exc.value.code == 1
     assert "temperature" in capsys.readouterr().err
+
+
+FEM_STORE = Path(__file__).resolve().parents[2] / "data" / "surrogates"
+
+
+@pytest.mark.skipif(not (FEM_STORE / "fem-paper").is_dir(), reason="fem-paper surrogate not in the store")
+def test_fem_surrogate_temperature_change_is_explained_by_its_stiffness_slope():
+    """With the project's FEM surrogate the 240 K change is ≈ −16 %, outside 3 pp of −21.5 %. Reason: the
+    output change is set by the fractional stiffness change K(240)/K(300) − 1 (the detuning of the drive
+    from ω_x(T)); the FEM's K follows E(T) (υ = −5e-5/K: −0.300 % at 240 K) while the published fit has
+    −6.06e-5/K (−0.364 %). Asserted: the FEM change at 240 K equals the zhang2022 change at the
+    temperature with the same fractional stiffness drop, within 0.3 pp."""
+    import surrogate
+
+    fem = surrogate.load("fem-paper@1", store=FEM_STORE)
+    zh = surrogate.load("zhang2022")
+    r_fem = temperature_stability(GyroscopeModel(stiffness=fem), (240.0, 300.0))
+    assert abs(r_fem.change_at_240K + 0.215) > 0.03                     # the disagreement is real
+    drop = {}
+    for name, s in (("fem", fem), ("zh", zh)):
+        m = GyroscopeModel(stiffness=s)
+        drop[name] = m.with_operating_point(temperature_K=240.0).K_N_per_m / m.K_N_per_m - 1
+    assert drop["fem"] == pytest.approx(5e-5 * 60, rel=0.02)          # E(T) scaling: −υ·60 K
+    T_eq = 300.0 - 60.0 * drop["fem"] / drop["zh"]
+    r_zh = temperature_stability(GyroscopeModel(stiffness=zh), (T_eq, 300.0))
+    assert r_fem.change_at_240K == pytest.approx(float(r_zh.output_change[0]), abs=0.003)
