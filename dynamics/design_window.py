@@ -162,7 +162,7 @@ def _theta_samples(theta_nominal_deg: float, spread_deg: float, n: int) -> Array
 def design_window(stiffness: Any = "zhang2022", *, theta_nominal_deg: float = 0.0, theta_spread_deg: float = 0.5,
                   theta_samples: int = 3, temperatures_K: Sequence[float] = (240.0, 300.0, 360.0),
                   vd_V: ArrayLike = np.linspace(5.0, 40.0, 8), va_V: ArrayLike = np.linspace(5.0, 40.0, 8),
-                  params: GyroscopeParameters | None = None,
+                  params: GyroscopeParameters | None = None, theta_values_deg: Sequence[float] | None = None,
                   omega_range: tuple[float, float] = DEFAULT_OMEGA_RANGE,
                   rates_rad_per_s: ArrayLike = DEFAULT_RATES_RAD_PER_S, classifier: str = "auto",
                   progress: Callable[[int, int], None] | None = None) -> DesignWindow:
@@ -174,6 +174,9 @@ def design_window(stiffness: Any = "zhang2022", *, theta_nominal_deg: float = 0.
         Stiffness provider (``surrogate.load`` reference or object).
     theta_nominal_deg, theta_spread_deg, theta_samples : float, float, int
         The θ spread [deg] is sampled at `theta_samples` equally spaced angles including both ends.
+    theta_values_deg : sequence of float, optional
+        Explicit chip angles [deg] instead (e.g. quantiles of a measured θ distribution, such as
+        μ ± 2σ and μ); overrides the spread.
     temperatures_K : sequence of float
         Temperatures [K] every chip must work at (include the extremes of the range).
     vd_V, va_V : array_like
@@ -197,7 +200,12 @@ def design_window(stiffness: Any = "zhang2022", *, theta_nominal_deg: float = 0.
     for name, g in (("vd_V", vds), ("va_V", vas)):
         if g.size < 2 or not np.all(np.isfinite(g) & (g > 0)) or np.any(np.diff(g) <= 0):
             raise ParameterError(f"{name} must be an increasing grid of >= 2 voltages > 0; got {g.tolist()!r}.")
-    thetas = _theta_samples(theta_nominal_deg, theta_spread_deg, theta_samples)
+    if theta_values_deg is not None:
+        thetas = np.unique(np.asarray(theta_values_deg, dtype=float).ravel())
+        if thetas.size == 0 or not np.all(np.isfinite(thetas)):
+            raise ParameterError(f"theta_values_deg must be finite angles in degrees; got {theta_values_deg!r}.")
+    else:
+        thetas = _theta_samples(theta_nominal_deg, theta_spread_deg, theta_samples)
     temps = np.asarray(temperatures_K, dtype=float).ravel()
     base = GyroscopeModel(params, stiffness, theta_deg=float(theta_nominal_deg), temperature_K=300.0,
                           vd_V=float(vds[0]), va_V=float(vas[0]), omega_z_rad_per_s=0.0)
@@ -384,7 +392,7 @@ def _cmd_design_window(args: argparse.Namespace) -> int:
     stiffness = surrogate.load(args.surrogate, store=args.store)
     temps = np.linspace(args.t_min, args.t_max, args.t_samples) if args.t_samples > 1 else np.array([args.t_min])
     win = design_window(stiffness, theta_nominal_deg=args.theta, theta_spread_deg=args.theta_spread,
-                        theta_samples=args.theta_samples, temperatures_K=temps,
+                        theta_samples=args.theta_samples, temperatures_K=temps, theta_values_deg=args.theta_values,
                         vd_V=np.linspace(*args.vd_range, args.points), va_V=np.linspace(*args.va_range, args.points),
                         params=GyroscopeParameters(force_factor=args.force_factor))
     data = win.to_dict()
@@ -418,6 +426,8 @@ def add_subcommands(subparsers: Any) -> None:
     p.add_argument("--theta", type=float, default=0.0, help="nominal inclination in degrees (default 0)")
     p.add_argument("--theta-spread", type=float, default=0.5, help="± spread in degrees (default 0.5)")
     p.add_argument("--theta-samples", type=int, default=3, help="angles sampled over the spread (default 3)")
+    p.add_argument("--theta-values", type=float, nargs="+", default=None, metavar="DEG",
+                   help="explicit chip angles (e.g. quantiles of a θ distribution); overrides the spread")
     p.add_argument("--t-min", type=float, default=240.0, help="lowest temperature in K (default 240)")
     p.add_argument("--t-max", type=float, default=360.0, help="highest temperature in K (default 360)")
     p.add_argument("--t-samples", type=int, default=3, help="temperatures sampled (default 3)")
