@@ -55,7 +55,7 @@ def main() -> None:
     n_paper_thetas = len(load_config(PAPER).theta_deg)
     print(f"load average before: {os.getloadavg()[0]:.2f} (1 min), OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}")
 
-    walls, outs = {}, {}
+    walls, outs, cpus = {}, {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for mode in ("e_scaling", "explicit"):
             cfg = _subset_config(Path(tmp), thetas, args.mesh, mode)
@@ -64,8 +64,11 @@ def main() -> None:
                 t0 = time.perf_counter()
                 s = run_campaign(cfg, outs[mode], executor=ex)
                 walls[mode] = time.perf_counter() - t0
+            cpu = [json.loads(p.read_text())["provenance"]["solve_cpu_s"] for p in (outs[mode] / "cases").glob("*.json")]
+            cpus[mode] = sum(cpu) / (13 if mode == "e_scaling" else 1)  # e_scaling: 13 cases share one solve
             print(f"{mode:>9}: {len(thetas)} angles x 13 T = {s.total} curves from {s.solves} FE solves, "
-                  f"{walls[mode]:.1f} s wall on {args.workers} workers ({args.mesh} mesh)")
+                  f"{walls[mode]:.1f} s wall on {args.workers} workers, {cpus[mode]:.1f} s CPU in solves "
+                  f"({args.mesh} mesh)")
         a, b = _forces(outs["e_scaling"]), _forces(outs["explicit"])
         rel = np.max(np.abs(a[:, 3] - b[:, 3])) / np.max(np.abs(b[:, 3]))
         print(f"max |force difference| e_scaling vs explicit, relative to the largest force: {rel:.2e}")
@@ -73,7 +76,10 @@ def main() -> None:
     est = walls["explicit"] * n_paper_thetas / len(thetas)
     print(f"explicit / e_scaling wall ratio: {ratio:.1f}x (13 temperatures per angle)")
     print(f"explicit paper grid ({n_paper_thetas} angles x 13 T = {13 * n_paper_thetas} solves), extrapolated: "
-          f"{est:.0f} s = {est / 60:.1f} min on {args.workers} workers")
+          f"{est:.0f} s = {est / 60:.1f} min wall on {args.workers} workers at this load")
+    cpu_est = cpus["explicit"] * n_paper_thetas / len(thetas)
+    print(f"  from CPU time (load-independent): {cpu_est:.0f} CPU-s, i.e. {cpu_est / args.workers / 60:.1f} min on "
+          f"{args.workers} otherwise idle cores; E-scaling: {cpus['e_scaling'] * n_paper_thetas / len(thetas):.0f} CPU-s")
     runs = sorted((PAPER_RESULTS / "runs").glob("*.json")) if PAPER_RESULTS.is_dir() else []
     for run in runs:
         r = json.loads(run.read_text())

@@ -250,7 +250,8 @@ def _scaled(result: dict, case) -> dict:
 
 def _provenance(outcome: dict, solve: SolveSpec, case, git: dict) -> dict:
     return {"temperature_mode": case.identity["temperature_mode"], "solved_temperature_K": solve.solve_temperature_K,
-            "e_ratio": case.e_ratio, "solve_wall_s": outcome["wall_s"], "host": outcome["host"],
+            "e_ratio": case.e_ratio, "solve_wall_s": outcome["wall_s"], "solve_cpu_s": outcome["cpu_s"],
+            "host": outcome["host"],
             "pid": outcome["pid"], "git_commit": git["commit"], "git_dirty": git["dirty"], "finished_utc": utc_now()}
 
 

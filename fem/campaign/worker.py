@@ -31,7 +31,7 @@ def solve_job(job: dict, *, solve_fn: Callable[..., Any], load_calibration_fn: C
     `job` holds ``theta_deg``, ``temperature_K``, ``options`` (mesh, thermal_strain, poisson_ratio,
     displacement_m in metres) and the calibration ``path`` and ``sha256``.
     """
-    started = time.perf_counter()
+    started, started_cpu = time.perf_counter(), time.process_time()
     where = {"host": socket.gethostname(), "pid": os.getpid()}
     try:
         calibration = _calibration(job["calibration_path"], job["calibration_sha256"], load_calibration_fn)
@@ -47,7 +47,8 @@ def solve_job(job: dict, *, solve_fn: Callable[..., Any], load_calibration_fn: C
         if not fields["success"]:
             return {"ok": False, "error_type": "SolveNotConverged", "error": fields["message"] or "success=False",
                     "wall_s": time.perf_counter() - started, **where}
-        return {"ok": True, "result": fields, "wall_s": time.perf_counter() - started, **where}
+        return {"ok": True, "result": fields, "wall_s": time.perf_counter() - started,
+                "cpu_s": time.process_time() - started_cpu, **where}
     except Exception as err:  # noqa: BLE001 - any failure of one case is recorded, never fatal to the campaign
         return {"ok": False, "error_type": type(err).__name__, "error": str(err) or repr(err),
                 "traceback": traceback.format_exc(limit=8)[-4000:], "wall_s": time.perf_counter() - started, **where}
