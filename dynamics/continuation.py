@@ -340,7 +340,10 @@ class _ResponseProblem:
         z = z0.copy()
         for _ in range(max_iter):
             S, J = self.fun(np.append(z, sigma))
-            dz = np.linalg.solve(J[:, :-1], -S)
+            try:
+                dz = np.linalg.solve(J[:, :-1], -S)
+            except np.linalg.LinAlgError:
+                return None
             step = np.max(np.abs(dz))
             z = z + dz * min(1.0, 0.1 / step) if step > 0 else z
             if not np.all(np.isfinite(z)) or self.amplitude(np.append(z, sigma)) >= 1.0:
@@ -391,10 +394,8 @@ def _branch_distance(branches: list[ResponseBranch], z: Array, sigma: float) -> 
             w = 0.0 if s[i + 1] == s[i] else (sigma - s[i]) / (s[i + 1] - s[i])
             zi = b.z[i] + w * (b.z[i + 1] - b.z[i])
             best = min(best, float(np.max(np.abs(zi - z))))
-        if len(s):
-            near = np.argmin(np.abs(s - sigma) + np.max(np.abs(b.z - z), axis=1))
-            if abs(s[near] - sigma) < 1e-9:
-                best = min(best, float(np.max(np.abs(b.z[near] - z))))
+        for i in np.nonzero(np.abs(s - sigma) < 1e-8)[0]:       # located end points sit at σ ± 1e-10
+            best = min(best, float(np.max(np.abs(b.z[i] - z))))
     return best
 
 
@@ -599,8 +600,11 @@ def _cmd_response(args: Any) -> int:
     from dynamics._cli import build_model_from_args
 
     model = build_model_from_args(args)
-    resp = frequency_response(model.nondim, omega_range=(args.omega_from, args.omega_to),
-                              force_model=args.force_law, multistart=not args.no_multistart)
+    try:
+        resp = frequency_response(model.nondim, omega_range=(args.omega_from, args.omega_to),
+                                  force_model=args.force_law, multistart=not args.no_multistart)
+    except ContinuationError as err:          # an expected failure for the CLI: one line, exit 1
+        raise DynamicsError(str(err)) from err
     data = resp.to_dict()
     data["model"] = {k: v for k, v in model.to_dict().items() if k != "params"}
     sweeps = []

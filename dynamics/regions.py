@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from dynamics.continuation import ContinuationOptions, FrequencyResponse, frequency_response
+from dynamics.errors import ContinuationError, DynamicsError
 
 __all__ = ["PAPER_FORCE_FACTOR", "REGION_MEANINGS", "RegionResult", "add_subcommands", "classify_region",
            "region_from_response", "use_paper_force_factor"]
@@ -149,7 +150,11 @@ def _cmd_region(args: Any) -> int:
     from dynamics._cli import build_model_from_args
 
     model = build_model_from_args(args)
-    res = classify_region(model.nondim, omega_range=(args.omega_from, args.omega_to), force_model=args.force_law)
+    try:
+        res = classify_region(model.nondim, omega_range=(args.omega_from, args.omega_to),
+                              force_model=args.force_law)
+    except ContinuationError as err:          # an expected failure for the CLI: one line, exit 1
+        raise DynamicsError(str(err)) from err
     data = res.to_dict()
     data.update(vd_V=model.vd_V, va_V=model.va_V, theta_deg=model.theta_deg,
                 force_factor=model.params.force_factor)

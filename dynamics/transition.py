@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 
 from dynamics.continuation import (ContinuationOptions, FrequencyResponse, _correct, frequency_response,
                                    locate_zero, pseudo_arclength)
-from dynamics.errors import DynamicsError
+from dynamics.errors import ContinuationError, DynamicsError
 from dynamics.pullin import pull_in_point
 from dynamics.regions import DEFAULT_WINDOW, region_from_response
 from dynamics.slowflow import SlowFlow
@@ -368,7 +368,10 @@ def _cmd_transition_sets(args: Any) -> int:
                            surrogate.load(args.surrogate, store=args.store), theta_deg=args.theta,
                            temperature_K=args.temperature, vd_V=30.0, va_V=30.0,
                            omega_z_rad_per_s=args.omega_z, extrapolate=args.extrapolate)
-    sets = transition_sets(model, vd_range_V=(args.vd_min, args.vd_max), force_model=args.force_law)
+    try:
+        sets = transition_sets(model, vd_range_V=(args.vd_min, args.vd_max), force_model=args.force_law)
+    except ContinuationError as err:          # an expected failure for the CLI: one line, exit 1
+        raise DynamicsError(str(err)) from err
     data = sets.to_dict()
     if args.plot is not None:
         from dynamics.plots_response import save_figure, transition_sets_plot
