@@ -136,3 +136,18 @@ def test_polar_cartesian_round_trip():
 def test_unknown_force_model_is_an_error():
     with pytest.raises(ValueError, match="force_model must be one of"):
         SlowFlow(GyroscopeModel().nondim, "fourier")
+
+
+@pytest.mark.parametrize("theta", [-2.0, 0.0, 2.0])
+def test_exact_force_slow_flow_is_close_to_the_taylor_one(theta):
+    """The sextic Taylor form changes the averaged rates by at most 3e-5 of their size for A ≤ 0.98
+    (measured 1.9e-5 … 2.1e-5 at A = 0.98, 1e-11 … 3e-11 at A = 0.1): Taylor error of f is < 3 %
+    (Fig. 10) but the f-terms are a small part of the force. It is not zero (the forms differ)."""
+    p = GyroscopeModel(theta_deg=theta, vd_V=30.0, va_V=30.0).nondim
+    taylor, exact = SlowFlow(p, "taylor"), SlowFlow(p, "exact")
+    th = np.linspace(-3.0, 3.0, 13)
+    for A, upper in ((0.1, 1e-9), (0.98, 3e-5)):
+        z = np.stack([*cartesian_from_polar(A, th), *cartesian_from_polar(0.5 * A, th)], axis=-1)
+        a, b = taylor.residual(z, 0.01), exact.residual(z, 0.01)
+        rel = np.abs(a - b).max() / np.abs(a).max()
+        assert 1e-13 < rel < upper
