@@ -208,10 +208,12 @@ def _c15(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
     shrink = all(t[k] < t["0"] for k in ths if k != "0")
     h_shift = all(onset[k] < onset["0"] for k in ths if k != "0")
     ok = shrink and h_shift
-    note = ("measured along the ray V_A = V_D (thresholds of the region classifier, bisected): the jump onset "
-            "(H) and the A∪B limit move to lower voltages; the DL shift needs the transition sets (Fig. 15)")
+    note = ("measured along the ray V_A = V_D (thresholds of the region classifier, bisected to 0.05 V for the "
+            "jump onset): the jump onset (H) and the A∪B limit must move to lower voltages for every θ ≠ 0; the "
+            "DL shift is read from the transition sets of Fig. 15, not tested here")
     if not ok:
-        note += "; the feasible region does not shrink for every θ ≠ 0 in this model"
+        note += ("; " + ("the feasible region does not shrink" if not shrink else "the jump onset does not move down")
+                 + " for every θ ≠ 0 in this model")
     return (txt, ok, note)
 
 
@@ -261,8 +263,10 @@ def _c20(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
 def _c21(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
     r = v["fig19"]
     txt = "; ".join(f"θ={k}: S = {x['S'] * 1e9:.3f} nm/(rad/s), δ_NL = {100 * x['dnl']:.3f} %" for k, x in r.items())
-    ok = all(x["dnl"] < 0.01 for x in r.values())
-    return (txt + " (V_E = 15 V, ω_z 0…50 rad/s, LSQ through the origin)", ok, "")
+    ok = all(x["increasing"] and x["A_s0_m"] == 0.0 for x in r.values())
+    return (txt + " (V_E = 15 V, ω_z 0…50 rad/s, LSQ through the origin)", ok,
+            "the claim is the method: A_s(0) = 0 and A_s rises monotonically over 0…50 rad/s, so S is defined; "
+            "the paper gives no δ_NL value for Fig. 19")
 
 
 def _c22(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:

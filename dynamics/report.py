@@ -178,9 +178,7 @@ def _region_values(st: Study) -> None:
 
 def _ray_thresholds(st: Study) -> None:
     """First V (V_A = V_D) leaving A ∪ B, and the jump onset (leaving A), per θ, by bisection."""
-    tol = 0.5 if st.fast else 0.05
-
-    def first(th: float, bad: Callable[[str], bool], lo: float, hi: float) -> float:
+    def first(th: float, bad: Callable[[str], bool], lo: float, hi: float, tol: float) -> float:
         if not bad(st.region(hi, hi, th)):
             return hi
         while hi - lo > tol:
@@ -190,8 +188,9 @@ def _ray_thresholds(st: Study) -> None:
 
     thr, onset = {}, {}
     for th in THETAS:
-        thr[_key(th)] = first(th, lambda r: r not in ("A", "B"), 15.0, 60.0)
-        onset[_key(th)] = first(th, lambda r: r != "A", 5.0, 30.0)
+        # the onsets at θ = −1 and 0 differ by only ≈ 0.15 V (equations.md §(c)7), hence 0.05 V
+        thr[_key(th)] = first(th, lambda r: r not in ("A", "B"), 10.0, 60.0, 0.2 if st.fast else 0.05)
+        onset[_key(th)] = first(th, lambda r: r != "A", 5.0, 30.0, 0.05)
     st.values["feasible_threshold_V"] = thr
     st.values["jump_onset_V"] = onset
 
@@ -256,7 +255,8 @@ def _fig19_values(st: Study) -> None:
     from dynamics.performance import sensitivity
 
     res = {_key(th): sensitivity(st.model(vd_V=15.0, va_V=15.0, theta_deg=th)) for th in (-1.0, 1.0)}
-    st.values["fig19"] = {k: {"S": r.S_m_per_rad_s, "dnl": r.nonlinearity} for k, r in res.items()}
+    st.values["fig19"] = {k: {"S": r.S_m_per_rad_s, "dnl": r.nonlinearity, "A_s0_m": float(r.A_s_m[0]),
+                              "increasing": bool(np.all(np.diff(r.A_s_m) > 0))} for k, r in res.items()}
     st.values["_fig19_results"] = list(res.values())
 
 
