@@ -389,6 +389,7 @@ def _cmd_design_window(args: argparse.Namespace) -> int:
 
     if args.points < 2:
         raise ParameterError(f"--points must be >= 2; got {args.points!r}.")
+    log.setLevel(logging.INFO)             # one progress line per grid point on stderr
     stiffness = surrogate.load(args.surrogate, store=args.store)
     temps = np.linspace(args.t_min, args.t_max, args.t_samples) if args.t_samples > 1 else np.array([args.t_min])
     win = design_window(stiffness, theta_nominal_deg=args.theta, theta_spread_deg=args.theta_spread,

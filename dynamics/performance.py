@@ -6,7 +6,7 @@ at a fixed drive frequency Ω (Ω = 1 is the mechanical natural frequency ω_x):
 * the **drive** pair (p1, q1) does not depend on the rate ω_z, so it is found once by a quasi-static
   stepped sweep of the slow flow from a low frequency up to Ω (``direction="up"``, the way the drive is
   brought to its working frequency; ``"down"`` comes from above). Each station is a Newton solve from
-  the carried state, accepted only if it is a stable node (det J > 0; the trace is −ξΩ for every state);
+  the carried state, accepted only if it is stable (det J > 0 suffices: the trace is −ξΩ for every state);
   otherwise the slow flow is integrated in slow time from the carried state (a jump) and polished by
   Newton. A drive amplitude reaching the static pull-in amplitude X_p ends the sweep (pull-in).
 * the **sense** pair is then continued in ω_z from ω_z = 0 (where A2 = 0 exactly) through the rate
@@ -119,7 +119,7 @@ def _advance_pair(make: Callable[[float], tuple[SlowFlow, float]], z: Array, lam
     """Carry the stable steady state of one pair from parameter lam_from to lam_to.
 
     ``make(lam) -> (flow, sigma)``. Newton from the carried state is accepted if it converges to a
-    stable node close by; otherwise the step is bisected (up to 4 levels, so steep but continuous
+    stable steady state close by; otherwise the step is bisected (up to 4 levels, so steep but continuous
     parts of a branch are followed) and, if that fails too, the slow flow is integrated in slow time
     (a jump). Returns (state or None on pull-in, jumped).
     """
