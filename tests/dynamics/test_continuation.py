@@ -86,14 +86,15 @@ def _nearest_stable(states, A_d):
     return min(stable, key=lambda a: abs(a - A_d)) if stable else np.nan
 
 
-def test_continuation_matches_rk_sweeps_and_folds_bracket_the_jumps():
+@pytest.mark.parametrize("theta", [0.0, 2.0])
+def test_continuation_matches_rk_sweeps_and_folds_bracket_the_jumps(theta):
     """(30 V, 10 V), factor 2 (region B): RK4 up/down sweeps of eq. (17) with the exact forces against
     the exact-force slow flow. Stable branch amplitudes agree within 1 % (drive and sense; measured
     ≤ 0.05 %); each sweep's jump lies between the stations bracketing the corresponding fold."""
-    m = GyroscopeModel(GyroscopeParameters(force_factor=2), vd_V=30.0, va_V=10.0)
+    m = GyroscopeModel(GyroscopeParameters(force_factor=2), theta_deg=theta, vd_V=30.0, va_V=10.0)
     resp = frequency_response(m.nondim, omega_range=(0.9, 1.15), force_model="exact", multistart=False)
     f_lo, f_hi = sorted(f.Omega for f in resp.folds if f.kind == "drive")
-    omega = np.linspace(0.99, 1.04, 21)
+    omega = np.linspace(f_lo - 0.02, f_hi + 0.015, 21)
     for direction, fold in (("up", f_hi), ("down", f_lo)):
         sweep = frequency_sweep(m, omega, direction=direction)
         assert not sweep.pulled_in
