@@ -81,57 +81,72 @@ def _f_exact_derivatives(params: Any, X: Array, order: int) -> list[Array]:
     return out
 
 
-def _horner(coef: tuple[float, ...], X: Array) -> Array:
-    out = np.full_like(X, coef[-1])
+@lru_cache(maxsize=64)
+def _taylor_parts_coefficients(b: tuple[float, ...],
+                               order: int) -> tuple[tuple[tuple[float, ...], tuple[float, ...]], ...]:
+    """For k = 0..order: coefficients (in X²) of the even part and of odd part / X of f^(k)."""
+    coefs = [float(v) for v in b]
+    out = []
+    for _ in range(order + 1):
+        out.append((tuple(coefs[0::2]) or (0.0,), tuple(coefs[1::2]) or (0.0,)))
+        coefs = [k * coefs[k] for k in range(1, len(coefs))]
+    return tuple(out)
+
+
+def _horner(coef: tuple[float, ...], x: Array) -> Array | float:
+    out: Array | float = coef[-1]
     for a in coef[-2::-1]:
-        out = out * X + a
+        out = out * x + a
     return out
 
 
-@lru_cache(maxsize=64)
-def _taylor_derivative_coefficients(b: tuple[float, ...], order: int) -> tuple[tuple[float, ...], ...]:
-    coefs = [tuple(float(v) for v in b)]
-    for _ in range(order):
-        c = coefs[-1]
-        coefs.append(tuple(k * c[k] for k in range(1, len(c))) or (0.0,))
-    return tuple(coefs)
+def _f_even_odd(params: Any, X: Array, order: int, force_model: str) -> list[tuple[Array, Array]]:
+    """Even and odd parts (e_k, o_k) of f^(k), k = 0..order: f^(k)(±X) = e_k ± o_k."""
+    if force_model == "taylor":
+        X2 = X * X
+        return [(_horner(ce, X2) + 0.0 * X, X * _horner(co, X2))
+                for ce, co in _taylor_parts_coefficients(tuple(params.b), order)]
+    plus, minus = _f_exact_derivatives(params, X, order), _f_exact_derivatives(params, -X, order)
+    out = []
+    for k in range(order + 1):
+        out.append((0.5 * (plus[k] + minus[k]), 0.5 * (plus[k] - minus[k])))   # minus[k] = f^(k)(−X)
+    return out
 
 
-def _f_taylor_derivatives(params: Any, X: Array, order: int) -> list[Array]:
-    """Sextic Taylor polynomial b0 + … + b6 X⁶ of f (eq. 23) and its X-derivatives 0..order."""
-    return [_horner(c, X) for c in _taylor_derivative_coefficients(tuple(params.b), order)]
-
-
-def comb_force_derivatives(params: Any, X: ArrayLike, cos_phase: ArrayLike, beta: float, *,
+def comb_force_derivatives(params: Any, X: ArrayLike, cos_phase: ArrayLike, beta: float | ArrayLike, *,
                            force_model: str = "taylor", order: int = 0) -> list[Array]:
     """Non-dimensional comb force F(X, cos Ωτ) of eq. (19) and its X-derivatives up to `order`.
 
     F = 4c4βE c + c1E[f(X)(1 + βc)² − f(−X)(1 − βc)²] + c7E[(1 + βc)²/(1 − X)² − (1 − βc)²/(1 + X)²]
     with c = cos Ωτ. With β = params.beta this is F_EX; with β = 0 it is F_EY (the c4 term vanishes).
     With ``force_model="taylor"`` f is replaced by its sextic Taylor polynomial, which is exactly
-    eq. (24) (2·odd(f)(1 + β²c²) + 4βc·even(f)).
+    eq. (24): with f = e + o (even + odd parts), f(X)(1 + βc)² − f(−X)(1 − βc)² = 4βc·e + 2(1 + β²c²)·o.
 
     Returns
     -------
     list of ndarray
-        ``[F, dF/dX, …, d^order F/dX^order]``, broadcast over `X` and `cos_phase`.
+        ``[F, dF/dX, …, d^order F/dX^order]``, broadcast over `X`, `cos_phase` and `beta`.
     """
     _check_force_model(force_model)
     X = np.asarray(X, dtype=float)
     c = np.asarray(cos_phase, dtype=float)
     E, c1, c7 = params.E, params.c1, params.c7
-    fd = _f_taylor_derivatives if force_model == "taylor" else _f_exact_derivatives
-    f_plus, f_minus = fd(params, X, order), fd(params, -X, order)
-    wp, wm = (1.0 + beta * c) ** 2, (1.0 - beta * c) ** 2
+    bc = np.asarray(beta, dtype=float) * c
+    diff = 4.0 * bc                               # (1 + βc)² − (1 − βc)²
+    summ = 2.0 * (1.0 + bc * bc)                  # (1 + βc)² + (1 − βc)²
+    wp, wm = 0.5 * (summ + diff), 0.5 * (summ - diff)
+    u, v = 1.0 / (1.0 - X), 1.0 / (1.0 + X)
+    up, vp = u * u, v * v
     out = []
-    for k in range(order + 1):
-        sign = (-1.0) ** k
-        fact = math.factorial(k + 1)
-        val = c1 * E * (f_plus[k] * wp - sign * f_minus[k] * wm)
-        val = val + c7 * E * fact * (wp / (1.0 - X) ** (k + 2) - sign * wm / (1.0 + X) ** (k + 2))
+    for k, (e, o) in enumerate(_f_even_odd(params, X, order, force_model)):
+        # d^k/dX^k [f(X) wp − f(−X) wm] = f^(k)(X) wp − (−1)^k f^(k)(−X) wm
+        f_part = e * diff + o * summ if k % 2 == 0 else e * summ + o * diff
+        tip = wp * up - wm * vp if k % 2 == 0 else wp * up + wm * vp
+        val = c1 * E * f_part + c7 * E * math.factorial(k + 1) * tip
         if k == 0:
-            val = val + 4.0 * params.c4 * beta * E * c
+            val = val + 4.0 * params.c4 * E * bc
         out.append(val)
+        up, vp = up * u, vp * v
     return out
 
 
