@@ -105,7 +105,8 @@ def _c2(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
     if grid is None:
         return ("—", None, "property of the FEM campaign (issues 2–3), not of the dynamics; the surrogate "
                 "in use carries no campaign grid")
-    return (grid, None, "campaign grid from the surrogate's provenance; element count is the FEM's business")
+    return (grid, None, "grid of the FEM campaign behind this surrogate (compare with the claim); the element "
+            "count belongs to the FEM mesh (issue 2), not to the dynamics")
 
 
 def _c3(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:

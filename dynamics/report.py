@@ -110,9 +110,7 @@ def _stiffness_values(st: Study) -> None:
     K300 = float(v.K_N_per_m)
     st.values["K_T_effect"] = float(np.max(np.abs(KT / K300 - 1)))
     st.values["K_T_slope_per_K"] = float((KT[-1] - KT[0]) / ((T[-1] - T[0]) * K300))
-    prov = getattr(s, "provenance", {}) or {}
-    camp = prov.get("campaign_id") or prov.get("campaign")
-    st.values["surrogate_grid"] = None if camp is None else f"campaign {camp}"
+    st.values["surrogate_grid"] = _campaign_grid(s)
     p = st.params
     st.values["geometry_um"] = {"outer_beam_length": round(p.outer_beam_length_m * 1e6, 6),
                                 "inner_beam_length": round(p.inner_beam_length_m * 1e6, 6),
@@ -123,6 +121,30 @@ def _stiffness_values(st: Study) -> None:
     m = st.model()
     if (m.vd_V, m.va_V, m.omega_z_rad_per_s, m.temperature_K, m.theta_deg) != (30.0, 10.0, 50.0, 300.0, 0.0):
         st.values["table1_mismatch"]["operating point"] = "report default differs"
+
+
+def _campaign_grid(s: Any) -> str | None:
+    """The FEM campaign grid behind a fitted surrogate (from its provenance), or None."""
+    camp = (getattr(s, "provenance", {}) or {}).get("campaign")
+    if not isinstance(camp, dict) or "path" not in camp:
+        return None
+    try:
+        from surrogate.campaign import read_campaign
+
+        c = read_campaign(camp["path"])
+    except Exception as err:            # campaign files not here (e.g. another checkout): say so
+        return f"campaign {camp.get('campaign_id')} (files not readable: {err})"
+
+    def axis(a: Any, unit: str, scale: float = 1.0) -> str:
+        u = np.unique(np.round(np.asarray(a) * scale, 9))
+        step = np.diff(u)
+        return f"{u[0]:g}…{u[-1]:g} {unit} ({u.size} values, step {np.median(step):.3g})" if u.size > 1 else f"{u[0]:g} {unit}"
+
+    parts = [f"campaign {c.campaign_id}: θ {axis(c.stiffness['theta_deg'], '°')}",
+             f"T {axis(c.stiffness['temperature_K'], 'K')}"]
+    if c.forces is not None:
+        parts.append(f"x {axis(c.forces['displacement_m'], 'µm', 1e6)}")
+    return ", ".join(parts)
 
 
 def _static_values(st: Study) -> None:
