@@ -62,11 +62,6 @@ class BeamSupport:
             raise FemInputError(f"series_spring_N_per_m must be None or finite and > 0. "
                                 f"Got {self.series_spring_N_per_m!r} instead.")
 
-    def scaled(self, factor: float) -> "BeamSupport":
-        """Springs multiplied by `factor` (e.g. E(T)/E0: the supports are silicon too)."""
-        return BeamSupport(self.axial, self.axial_spring_N_per_m * factor if self.axial == "spring" else self.axial_spring_N_per_m,
-                           None if self.series_spring_N_per_m is None else self.series_spring_N_per_m * factor)
-
 
 @dataclass(frozen=True)
 class NewtonSettings:
@@ -217,13 +212,6 @@ class BeamModel:
     def displacement_field(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         """Nodal displacements (n_nodes, 3) in m from the reduced state `q`."""
         return np.append(q, 0.0)[np.where(self.reduced_index >= 0, self.reduced_index, self.n_reduced)].reshape(-1, 3)
-
-    def internal_force(self, q: NDArray[np.float64], material: Material, support_scale: float = 1.0) -> NDArray[np.float64]:
-        """Reduced internal-force vector (N) at reduced state `q`."""
-        lam, mu, eps = self._material_constants(material)
-        asm = self._assembler_for(support_scale)
-        f_el = svk_residual(self.data, asm.element_values(q).reshape(-1, 20, 3), lam, mu, eps)
-        return asm.vector(f_el, q)
 
     def _assembler_for(self, support_scale: float) -> ReducedAssembler:
         if support_scale == 1.0:
