@@ -35,14 +35,15 @@ def _load_calibration(path: Path | None):
 
 
 def _stiffness(args: argparse.Namespace) -> int:
-    from fem.flexure import solve_flexure_system
+    from fem.flexure import solve_flexure_units
 
-    result = solve_flexure_system(args.theta, args.temperature, mesh=args.mesh, thermal_strain=args.thermal_strain,
-                                  poisson_ratio=args.poisson_ratio, calibration=_load_calibration(args.calibration))
+    result, units = solve_flexure_units(args.theta, args.temperature, mesh=args.mesh,
+                                        thermal_strain=args.thermal_strain, poisson_ratio=args.poisson_ratio,
+                                        calibration=_load_calibration(args.calibration))
     if args.vtu is not None:
         from fem.vtu import write_flexure_vtu
 
-        write_flexure_vtu(args.vtu, result, calibration=_load_calibration(args.calibration))
+        write_flexure_vtu(args.vtu, units)
     if args.json:
         print(json.dumps(result.to_dict()))
     else:

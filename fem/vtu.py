@@ -8,12 +8,9 @@ import meshio
 import numpy as np
 from skfem.io.meshio import to_meshio
 
-from fem.beam import BeamModel
-from fem.calibration import Calibration
-from fem.flexure import FlexureResult, solve_flexure_units
+from fem.beam import BeamModel, BeamPathResult
 from fem.kernel import _stress
 from fem.material import Material
-from fem.mesh import MeshDivisions
 
 __all__ = ["write_flexure_vtu", "beam_fields"]
 
@@ -39,16 +36,14 @@ def beam_fields(model: BeamModel, state, material: Material) -> tuple[np.ndarray
     return u[:n_vertices], {"cauchy_stress_Pa": voigt, "von_mises_stress_Pa": vm}
 
 
-def write_flexure_vtu(path: str | Path, result: FlexureResult, *, calibration: Calibration | None = None) -> Path:
-    """Re-solve `result`'s case and write both unit beams, deformed at the last displacement, to `path`.
+def write_flexure_vtu(path: str | Path, units: list[tuple[BeamModel, BeamPathResult, Material]]) -> Path:
+    """Write the unit beams, deformed at their last displacement step, to `path` (VTU via meshio).
 
-    The external beam is written at its position; the internal segment is offset by 100 µm in y. Point
-    field ``displacement_m``; cell fields ``cauchy_stress_Pa``, ``von_mises_stress_Pa``, ``unit``
-    (0 external, 1 internal). Geometry is the *deformed* configuration.
+    `units` is the second return value of `fem.flexure.solve_flexure_units` (external beam, internal
+    segment). The internal segment is offset by 100 µm in y. Point field ``displacement_m``; cell
+    fields ``cauchy_stress_Pa``, ``von_mises_stress_Pa``, ``unit`` (0 external, 1 internal).
+    Points are the *deformed* positions.
     """
-    _, units = solve_flexure_units(result.theta_deg, result.temperature_K, mesh=MeshDivisions(**result.mesh),
-                                   thermal_strain=result.thermal_strain, poisson_ratio=result.poisson_ratio,
-                                   calibration=calibration, displacement_m=result.displacement_m)
     points, cells, disp, voigt, vm, unit = [], [], [], [], [], []
     offset = 0
     for k, (model, path_result, material) in enumerate(units):
