@@ -66,8 +66,10 @@ class ReducedAssembler:
 
     Parameters
     ----------
-    element_dofs : (n_el, n_loc) int
-        Global dof numbers of each element.
+    vector_dofs : (n_el, 60) int
+        Global dof of each element-vector entry.
+    matrix_rows, matrix_cols : (n_el, 3600) int
+        Global row/column dof of each element-matrix entry (layout of `fem.kernel`).
     reduced_index : (n_dof,) int
         Reduced index of every global dof: 0..n_red-1 (index ``n_red-1`` is the prescribed dof),
         or -1 for a fixed dof.
@@ -141,8 +143,7 @@ class ReducedAssembler:
 
     def with_springs(self, springs: list[Spring]) -> "ReducedAssembler":
         """Same structure, other spring stiffnesses (same (i, j) topology, same order)."""
-        if [(s.i, s.j) for s in springs] != [(s.i, s.j) for s in self.springs]:
-            raise ValueError("with_springs needs the spring topology the assembler was built with")  # internal
+        assert [(s.i, s.j) for s in springs] == [(s.i, s.j) for s in self.springs], "spring topology changed"
         new = object.__new__(ReducedAssembler)
         new.__dict__.update(self.__dict__)
         new.springs = list(springs)

@@ -40,7 +40,13 @@ PAPER_DISPLACEMENTS_M = np.arange(16) * 2e-6
 
 @dataclass(frozen=True)
 class FlexureResult:
-    """Force–displacement curve of the flexure system at one (θ, T) and its cubic fit (SI units)."""
+    """Force–displacement curve of the flexure system at one (θ, T) and its cubic fit (SI units).
+
+    ``force_N`` is the total restoring force 4 F_ext + 4 F_seg; ``external_force_N`` and
+    ``internal_force_N`` are per beam / per segment. ``newton_iterations`` per displacement step is the
+    larger of the two unit solves (0 at x = 0). ``success`` is True for every returned result: a solve
+    that cannot converge raises `fem.ConvergenceError` instead of returning a wrong number.
+    """
 
     theta_deg: float
     temperature_K: float
