@@ -82,13 +82,12 @@ def _cmd_figures(args: Any) -> int:
 
 def add_figures_subcommand(subparsers: Any) -> None:
     """Register ``averaging-figures`` (called from :func:`dynamics.continuation.add_subcommands`)."""
-    from dynamics.regions import PAPER_FORCE_FACTOR
+    from dynamics._cli import add_force_factor_option
 
     p = subparsers.add_parser("averaging-figures",
                               help="write Figs. 11, 12, 14, 15 analogues (slow flow, RK overlay, sets)")
     p.add_argument("--out", type=Path, default=Path("figures"), help="output directory (default ./figures)")
-    p.add_argument("--force-factor", type=float, default=PAPER_FORCE_FACTOR,
-                   help=f"multiplier on N (default {PAPER_FORCE_FACTOR:g}, see dynamics.regions)")
+    add_force_factor_option(p)
     p.add_argument("--rk-points", type=int, default=60, help="RK stations per sweep for Fig. 14 (0: none)")
     p.add_argument("--no-sets", action="store_true", help="skip the transition sets (about 1-2 min)")
     p.set_defaults(func=_cmd_figures)

@@ -19,13 +19,20 @@ from typing import Any, Sequence
 import numpy as np
 
 from dynamics.errors import DynamicsError
-from dynamics.model import GyroscopeModel, GyroscopeParameters
+from dynamics.model import PAPER_FORCE_FACTOR, GyroscopeModel, GyroscopeParameters
 
 logger = logging.getLogger("dynamics")
 
 #: Modules of the averaging engineer that may contribute subcommands.
 PLUGIN_MODULES = ("slowflow", "continuation", "transition", "regions",
                   "performance", "temperature", "design_window", "report")
+
+
+def add_force_factor_option(p: argparse.ArgumentParser) -> None:
+    """``--force-factor``: the one definition every subcommand uses (default :data:`PAPER_FORCE_FACTOR`)."""
+    p.add_argument("--force-factor", type=float, default=PAPER_FORCE_FACTOR,
+                   help=f"multiplier on the finger count N in the comb forces (default {PAPER_FORCE_FACTOR:g}: "
+                        "both faces of each finger (equations.md §(c)7); 1 = literal N)")
 
 
 def _add_operating_point(p: argparse.ArgumentParser, *, va: bool) -> None:
@@ -37,8 +44,7 @@ def _add_operating_point(p: argparse.ArgumentParser, *, va: bool) -> None:
     p.add_argument("--omega-z", type=float, default=50.0, help="angular rate in rad/s (default 50)")
     p.add_argument("--surrogate", default="zhang2022", help="stiffness surrogate reference (default zhang2022)")
     p.add_argument("--store", type=Path, default=None, help="surrogate store directory (default ./data/surrogates)")
-    p.add_argument("--force-factor", type=float, default=1.0,
-                   help="multiplier on the finger count N in the electrostatic forces (default 1)")
+    add_force_factor_option(p)
     p.add_argument("--freeze-stiffness-at", type=float, default=None, metavar="DEG",
                    help="evaluate K, Γ at this angle instead of --theta")
     p.add_argument("--extrapolate", action="store_true",

@@ -644,9 +644,6 @@ def add_subcommands(subparsers: Any) -> None:
     p = subparsers.add_parser("response", help="frequency response by continuation of the slow flow "
                                                "(branches, stability, folds; amplitudes in metres)")
     _add_operating_point(p, va=True)
-    from dynamics.regions import use_paper_force_factor
-
-    use_paper_force_factor(p)
     p.add_argument("--omega-from", type=float, default=0.9, help="lowest Ω = ω/ω_x (default 0.9)")
     p.add_argument("--omega-to", type=float, default=1.15, help="highest Ω (default 1.15)")
     p.add_argument("--force-law", choices=("taylor", "exact"), default="taylor",

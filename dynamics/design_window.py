@@ -422,6 +422,8 @@ def _cmd_design_window(args: argparse.Namespace) -> int:
 
 def add_subcommands(subparsers: Any) -> None:
     """Register ``design-window`` on the dynamics CLI."""
+    from dynamics._cli import add_force_factor_option
+
     p = subparsers.add_parser("design-window", help="(V_D, V_A) keeping every chip of a θ spread in regions "
                                                     "A/B at every temperature; max worst-case S")
     p.add_argument("--theta", type=float, default=0.0, help="nominal inclination in degrees (default 0)")
@@ -440,7 +442,7 @@ def add_subcommands(subparsers: Any) -> None:
     p.add_argument("--spot-checks", type=int, default=3, help="random interior / boundary checks (default 3)")
     p.add_argument("--surrogate", default="zhang2022", help="stiffness surrogate ref (default zhang2022)")
     p.add_argument("--store", default=None, help="surrogate store directory (default ./data/surrogates)")
-    p.add_argument("--force-factor", type=float, default=1.0, help="Nfac (equations.md §(c)7; default 1)")
+    add_force_factor_option(p)
     p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="also save the window plot")
     p.add_argument("--json", action="store_true", help="print the full result as JSON")
     p.set_defaults(func=_cmd_design_window)

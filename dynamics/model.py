@@ -8,8 +8,10 @@ Readings taken from ../shared/reference/equations.md §(c):
 - θ is in degrees in K and Γ (eq. 16, via the surrogate) and in radians in c1…c7 (item 5).
 - ξ = 1/Q at every θ (item 6; one Q for both axes, item 21).
 - M = m_p + 2 m_i does not change with θ; the modes are matched (ω_y = ω_x) (item 21).
-- N is the literal number of fingers per side; ``force_factor`` multiplies it (the ``Nfac`` switch
-  of item 7, default 1), which scales every electrostatic force through E.
+- N = ``fingers_per_side`` is the literal Table-1 count (200); ``force_factor`` multiplies it in every
+  electrostatic force through E (the ``Nfac`` switch of item 7). The project's reading is
+  ``force_factor = 2`` (:data:`PAPER_FORCE_FACTOR`): each moving finger has two faces, i.e. 2N
+  capacitor gaps per side; ``force_factor = 1`` is the literal N (see :class:`GyroscopeParameters`).
 - g = d + hθ is the mean finger gap and w − hθ the mean finger width (eq. 13).
 
 Non-dimensional groups (eqs. 13, 18, 20):
@@ -34,10 +36,16 @@ import numpy as np
 from dynamics.electrostatics import taylor_coefficients
 from dynamics.errors import ParameterError
 
-__all__ = ["GyroscopeParameters", "NondimParams", "GyroscopeModel", "build_model", "TABLE1_SOURCE"]
+__all__ = ["GyroscopeParameters", "NondimParams", "GyroscopeModel", "build_model", "TABLE1_SOURCE",
+           "PAPER_FORCE_FACTOR"]
 
 TABLE1_SOURCE = ("Zhang L., Zhang H., Li X., Ji Y., Micromachines 13 (2022) 1569, Table 1 "
                  "(doi:10.3390/mi13101569); beam geometry also Fig. 4")
+
+#: The project's forcing-scale reading (equations.md §(c)7): the multiplier on the literal finger
+#: count N in the comb forces. 2 = both faces of every finger (2N capacitor gaps per side); the
+#: project-wide default of :attr:`GyroscopeParameters.force_factor` and of every ``--force-factor``.
+PAPER_FORCE_FACTOR = 2.0
 
 
 @dataclass(frozen=True)
@@ -46,6 +54,14 @@ class GyroscopeParameters:
 
     ``comb_gap_x0_m`` must equal ``finger_length_m − overlap_length_m`` (eq. 10: x0 = L_b − L).
     ``force_factor`` multiplies ``fingers_per_side`` in every electrostatic force (equations.md §(c)7).
+    Its default, :data:`PAPER_FORCE_FACTOR` = 2, is the project's reading: an interdigitated comb
+    finger has two sidewalls facing fixed fingers, so each side has 2N capacitor gaps. Evidence: with
+    factor 2 the averaged drive response reproduces the Fig. 11b jump (20 V, 10 V) and the Fig. 14
+    regions A, B, C, D at (V_D, V_A) = (10, 10), (30, 10), (30, 30), (40, 40) V, while the literal N
+    gives no Fig. 11b jump and A, B, B, C (:mod:`dynamics.regions`). The figures only bracket the
+    factor (about 1.7–2.9); 2 is chosen on the physical count, not fitted. ``force_factor=1`` is the
+    literal N, under which equations.md quotes its numbers (jump onset ≈ 294 V², temperature change
+    −20.0 % / +9.2 %). ``fingers_per_side`` stays the literal Table-1 value 200.
     The beam dimensions are documentation of where K, Γ come from; the model takes K and Γ from the
     stiffness surrogate, not from them.
     """
@@ -64,7 +80,7 @@ class GyroscopeParameters:
     inner_beam_length_m: float = 1660e-6
     outer_beam_length_m: float = 800e-6
     beam_width_m: float = 15e-6
-    force_factor: float = 1.0
+    force_factor: float = PAPER_FORCE_FACTOR
     source: str = TABLE1_SOURCE
 
     def __post_init__(self) -> None:

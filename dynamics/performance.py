@@ -30,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
 from dynamics.errors import NoBarrierError, ParameterError
-from dynamics.model import GyroscopeModel, GyroscopeParameters, NondimParams
+from dynamics.model import PAPER_FORCE_FACTOR, GyroscopeModel, GyroscopeParameters, NondimParams
 from dynamics.pullin import pull_in_point
 from dynamics.slowflow import FORCE_MODELS, SlowFlow
 
@@ -427,7 +427,7 @@ def model_from_args(args: argparse.Namespace, *, temperature_K: float | None = N
     --force-factor)."""
     import surrogate
 
-    params = GyroscopeParameters(force_factor=float(getattr(args, "force_factor", 1.0)))
+    params = GyroscopeParameters(force_factor=float(getattr(args, "force_factor", PAPER_FORCE_FACTOR)))
     T = args.temperature if temperature_K is None else temperature_K
     stiffness = surrogate.load(args.surrogate, store=getattr(args, "store", None))
     return GyroscopeModel(params, stiffness, theta_deg=args.theta, temperature_K=T, vd_V=args.vd,
@@ -436,6 +436,8 @@ def model_from_args(args: argparse.Namespace, *, temperature_K: float | None = N
 
 def add_model_arguments(p: argparse.ArgumentParser, *, temperature: bool = True) -> None:
     """The operating-point options shared by this module's subcommands."""
+    from dynamics._cli import add_force_factor_option
+
     p.add_argument("--vd", type=float, required=True, help="DC bias V_D in volts (> 0)")
     p.add_argument("--va", type=float, required=True, help="AC amplitude V_A in volts (>= 0)")
     p.add_argument("--theta", type=float, default=0.0, help="inclination angle in degrees (default 0)")
@@ -443,8 +445,7 @@ def add_model_arguments(p: argparse.ArgumentParser, *, temperature: bool = True)
         p.add_argument("--temperature", type=float, default=300.0, help="temperature in K (default 300)")
     p.add_argument("--surrogate", default="zhang2022", help="stiffness surrogate ref (default zhang2022)")
     p.add_argument("--store", default=None, help="surrogate store directory (default ./data/surrogates)")
-    p.add_argument("--force-factor", type=float, default=1.0,
-                   help="Nfac multiplying N in the comb forces (equations.md §(c)7; default 1)")
+    add_force_factor_option(p)
     p.add_argument("--force-model", choices=FORCE_MODELS, default="taylor",
                    help="averaged forces: sextic Taylor (paper, default) or exact")
     p.add_argument("--json", action="store_true", help="print the full result as JSON")

@@ -29,8 +29,9 @@ factors between about 1.7 and 2.9 (the region boundaries depend almost only on N
 chosen inside that band because it is the physical count of capacitor gaps of an interdigitated comb
 (each moving finger has two sidewalls facing fixed fingers), not by fitting. Still disagreeing: Fig. 11c (10 V, 30 V,
 ±1°) shows a jump but no pull-in under either factor, and the DL set moves to lower voltages for
-θ < 0 (the paper says top right for every θ ≠ 0). The CLI subcommands of this module and of
-:mod:`dynamics.continuation` / :mod:`dynamics.transition` default to factor 2.
+θ < 0 (the paper says top right for every θ ≠ 0). This reading is the project-wide
+default: :data:`dynamics.model.PAPER_FORCE_FACTOR` (= 2) is the default of
+``GyroscopeParameters.force_factor`` and of every ``--force-factor`` CLI option.
 """
 
 from __future__ import annotations
@@ -43,9 +44,10 @@ import numpy as np
 
 from dynamics.continuation import ContinuationOptions, FrequencyResponse, frequency_response
 from dynamics.errors import ContinuationError, DynamicsError
+from dynamics.model import PAPER_FORCE_FACTOR  # re-exported: the one definition lives in dynamics.model
 
 __all__ = ["PAPER_FORCE_FACTOR", "REGION_MEANINGS", "RegionResult", "add_subcommands", "classify_region",
-           "region_from_response", "use_paper_force_factor"]
+           "region_from_response"]
 
 #: One-line meaning of each region (Fig. 12, claim 13 of equations.md §d).
 REGION_MEANINGS = {
@@ -167,26 +169,12 @@ def _cmd_region(args: Any) -> int:
     return 0
 
 
-#: The forcing-scale reading chosen in this module's docstring (equations.md §(c)7).
-PAPER_FORCE_FACTOR = 2.0
-
-
-def use_paper_force_factor(parser: Any) -> None:
-    """Make ``--force-factor`` default to :data:`PAPER_FORCE_FACTOR` in a subcommand parser."""
-    for action in parser._actions:
-        if action.dest == "force_factor":
-            action.default = PAPER_FORCE_FACTOR
-            action.help = (f"multiplier on the finger count N (default {PAPER_FORCE_FACTOR:g}: both faces of "
-                           "each finger, the reading that reproduces Figs. 11 and 14; 1 = literal N)")
-
-
 def add_subcommands(subparsers: Any) -> None:
     """Register ``region`` with the dynamics CLI (called by :mod:`dynamics._cli`)."""
     from dynamics._cli import _add_operating_point
 
     p = subparsers.add_parser("region", help="classify an operating point into regions A-D (Fig. 12)")
     _add_operating_point(p, va=True)
-    use_paper_force_factor(p)
     p.add_argument("--omega-from", type=float, default=DEFAULT_WINDOW[0],
                    help=f"lowest Ω of the analysed window (default {DEFAULT_WINDOW[0]})")
     p.add_argument("--omega-to", type=float, default=DEFAULT_WINDOW[1],

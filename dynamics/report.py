@@ -28,7 +28,7 @@ import numpy as np
 
 from dynamics.claims import evaluate_claims, write_claims
 from dynamics.errors import DynamicsError, ParameterError
-from dynamics.model import GyroscopeModel, GyroscopeParameters
+from dynamics.model import PAPER_FORCE_FACTOR, GyroscopeModel, GyroscopeParameters
 
 __all__ = ["Study", "build_report", "compare_surrogates", "FIGURES", "add_subcommands"]
 
@@ -508,8 +508,8 @@ def _run(label: str, fn: Callable[[], Any], status: dict[str, Any]) -> Any:
 
 
 def build_report(out_dir: str | Path, *, surrogate_ref: str = "zhang2022", store: str | Path | None = None,
-                 fast: bool = False, force_factor: float = 1.0, only: Sequence[str] | None = None,
-                 compare: Sequence[str] = ()) -> dict[str, Any]:
+                 fast: bool = False, force_factor: float = PAPER_FORCE_FACTOR,
+                 only: Sequence[str] | None = None, compare: Sequence[str] = ()) -> dict[str, Any]:
     """Compute the study, write figures, claims.md/json, figures.json (and comparison.* if asked).
 
     Parameters
@@ -596,7 +596,7 @@ def _jsonable(o: Any) -> Any:
 # ---------------------------------------------------------------------------------------------------
 
 def compare_surrogates(refs: Sequence[Any], *, store: str | Path | None = None,
-                       force_factor: float = 1.0) -> dict[str, dict[str, Any]]:
+                       force_factor: float = PAPER_FORCE_FACTOR) -> dict[str, dict[str, Any]]:
     """Headline conclusions per surrogate (reference string or surrogate object): natural frequency,
     K and Γ, pull-in amplitude, regions of the Fig. 14 points, S and δ_NL, temperature changes and κ.
     Keyed by each surrogate's exact ``name@version``."""
@@ -706,12 +706,14 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 def add_subcommands(subparsers: Any) -> None:
     """Register ``report`` on the dynamics CLI."""
+    from dynamics._cli import add_force_factor_option
+
     p = subparsers.add_parser("report", help="regenerate the paper's Figs. 6-24 as PNG and the 27-claim table")
     p.add_argument("--out", type=Path, required=True, help="output directory")
     p.add_argument("--surrogate", default="zhang2022", help="stiffness surrogate ref (default zhang2022)")
     p.add_argument("--store", default=None, help="surrogate store directory (default ./data/surrogates)")
     p.add_argument("--fast", action="store_true", help="coarse demo subset (no transition sets), ~1-2 min")
-    p.add_argument("--force-factor", type=float, default=1.0, help="Nfac (equations.md §(c)7; default 1)")
+    add_force_factor_option(p)
     p.add_argument("--compare", nargs="*", default=None, metavar="REF",
                    help="also tabulate headline conclusions for these surrogates (comparison.md)")
     p.add_argument("--only", nargs="+", default=None, metavar="FIG", choices=[f[0] for f in FIGURES],

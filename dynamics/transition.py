@@ -394,20 +394,19 @@ def add_subcommands(subparsers: Any) -> None:
     """Register ``transition-sets`` with the dynamics CLI (called by :mod:`dynamics._cli`)."""
     from pathlib import Path
 
+    from dynamics._cli import add_force_factor_option
+
     p = subparsers.add_parser("transition-sets", help="transition sets B, H, DL in the V_D-V_A plane (Figs. 12-15)")
     p.add_argument("--theta", type=float, default=0.0, help="inclination angle in degrees (default 0)")
     p.add_argument("--temperature", type=float, default=300.0, help="temperature in K (default 300)")
     p.add_argument("--omega-z", type=float, default=50.0, help="angular rate in rad/s (default 50)")
     p.add_argument("--surrogate", default="zhang2022", help="stiffness surrogate reference (default zhang2022)")
     p.add_argument("--store", type=Path, default=None, help="surrogate store directory")
-    p.add_argument("--force-factor", type=float, default=1.0)
+    add_force_factor_option(p)
     p.add_argument("--extrapolate", action="store_true", help="allow (θ, T) outside the surrogate's domain")
     p.add_argument("--vd-min", type=float, default=2.0, help="lowest V_D of the continuation in V (default 2)")
     p.add_argument("--vd-max", type=float, default=60.0, help="highest V_D in V (default 60)")
     p.add_argument("--force-law", choices=("taylor", "exact"), default="taylor", help="forces averaged")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="also save a plot")
-    from dynamics.regions import use_paper_force_factor
-
-    use_paper_force_factor(p)
     p.set_defaults(func=_cmd_transition_sets)

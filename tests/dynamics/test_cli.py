@@ -10,11 +10,15 @@ from dynamics._cli import build_parser, main
 
 
 def test_pull_in_json(capsys):
-    assert main(["pull-in", "--vd", "30", "--theta", "0", "--json"]) == 0
+    # Literal N (--force-factor 1): equations.md §(c)16 quotes X_p = 0.99274 → 0.99071 for θ = −2 → 2 at 30 V.
+    assert main(["pull-in", "--vd", "30", "--theta", "0", "--force-factor", "1", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert {"X_p", "A_p_m", "barrier"} <= set(data)
     assert data["A_p_m"] == pytest.approx(data["X_p"] * 30e-6)
     assert 0.99 < data["X_p"] < 0.995
+    # Default (factor 2): the stronger comb force moves the barrier peak inwards.
+    assert main(["pull-in", "--vd", "30", "--theta", "0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["X_p"] < data["X_p"]
 
 
 def test_pull_in_frozen_stiffness_reverses_theta_trend(capsys):

@@ -11,7 +11,7 @@ import pytest
 
 from dynamics import electrostatics as es
 from dynamics.errors import ParameterError
-from dynamics.model import GyroscopeModel, GyroscopeParameters, NondimParams, build_model
+from dynamics.model import PAPER_FORCE_FACTOR, GyroscopeModel, GyroscopeParameters, NondimParams, build_model
 
 
 def test_table1_model_groups_match_hand_computation():
@@ -24,7 +24,9 @@ def test_table1_model_groups_match_hand_computation():
     assert p.xi == pytest.approx(1 / 116.95)
     assert p.c1 == pytest.approx(80 / 4)  # h/d at θ=0
     assert p.c7 == pytest.approx(80e-6 * 12e-6 / 30e-6**2)
-    assert p.E == pytest.approx(200 * 8.85e-12 * 30**2 / (2 * m.K_N_per_m * 30e-6), rel=1e-14)
+    # Default forcing reading (equations.md §(c)7): both faces of each of the 200 fingers, N_eff = 2·200.
+    assert m.params.fingers_per_side == 200 and m.params.force_factor == PAPER_FORCE_FACTOR == 2.0
+    assert p.E == pytest.approx(2 * 200 * 8.85e-12 * 30**2 / (2 * m.K_N_per_m * 30e-6), rel=1e-14)
     assert p.G == pytest.approx(2 * 0.697e-6 * 50 / (M * p.omega_x_rad_per_s))
     assert p.beta == pytest.approx(1 / 3)
 
@@ -43,10 +45,12 @@ def test_frozen_stiffness_keeps_k_but_changes_electrostatics():
 
 
 def test_force_factor_scales_E_only():
-    base = GyroscopeModel().nondim
-    doubled = GyroscopeModel(GyroscopeParameters(force_factor=2.0)).nondim
-    assert doubled.E == pytest.approx(2 * base.E, rel=1e-14)
-    assert doubled.c7 == base.c7 and doubled.gamma == base.gamma
+    literal = GyroscopeModel(GyroscopeParameters(force_factor=1.0)).nondim   # literal N = 200
+    doubled = GyroscopeModel().nondim                                        # default: 2N gaps per side
+    assert literal.E == pytest.approx(200 * 8.85e-12 * 30**2 / (2 * GyroscopeModel().K_N_per_m * 30e-6),
+                                      rel=1e-14)
+    assert doubled.E == pytest.approx(2 * literal.E, rel=1e-14)
+    assert doubled.c7 == literal.c7 and doubled.gamma == literal.gamma
 
 
 def test_parameters_round_trip_and_unknown_key():
