@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dynamics import GyroscopeModel, electrostatics
+from dynamics import GyroscopeModel, GyroscopeParameters, electrostatics
 from dynamics.slowflow import (SlowFlow, _fractional_x, amplitude_phase, cartesian_from_polar, cartesian_rates_closed_form,
                                comb_force_derivatives, fractional_terms_as_printed, polar_rates_closed_form)
 
@@ -138,15 +138,19 @@ def test_unknown_force_model_is_an_error():
         SlowFlow(GyroscopeModel().nondim, "fourier")
 
 
+@pytest.mark.parametrize("factor", [1.0, 2.0])
 @pytest.mark.parametrize("theta", [-2.0, 0.0, 2.0])
-def test_exact_force_slow_flow_is_close_to_the_taylor_one(theta):
-    """The sextic Taylor form changes the averaged rates by at most 3e-5 of their size for A ≤ 0.98
-    (measured 1.9e-5 … 2.1e-5 at A = 0.98, 1e-11 … 3e-11 at A = 0.1): Taylor error of f is < 3 %
-    (Fig. 10) but the f-terms are a small part of the force. It is not zero (the forms differ)."""
-    p = GyroscopeModel(theta_deg=theta, vd_V=30.0, va_V=30.0).nondim
+def test_exact_force_slow_flow_is_close_to_the_taylor_one(theta, factor):
+    """The sextic Taylor form changes the averaged rates by at most factor·3e-5 of their size for
+    A ≤ 0.98: Taylor error of f is < 3 % (Fig. 10) but the f-terms are a small part of the force.
+    Measured at A = 0.98: 1.9e-5 … 2.1e-5 with the literal N (force factor 1), 2.7e-5 … 4.1e-5 with
+    the default factor 2 — the f-terms scale with E ∝ factor, so their share of the rates (and with
+    it the Taylor-vs-exact difference) grows with the factor; 1e-11 … 3e-11 at A = 0.1 for both.
+    It is not zero (the forms differ)."""
+    p = GyroscopeModel(GyroscopeParameters(force_factor=factor), theta_deg=theta, vd_V=30.0, va_V=30.0).nondim
     taylor, exact = SlowFlow(p, "taylor"), SlowFlow(p, "exact")
     th = np.linspace(-3.0, 3.0, 13)
-    for A, upper in ((0.1, 1e-9), (0.98, 3e-5)):
+    for A, upper in ((0.1, 1e-9), (0.98, factor * 3e-5)):
         z = np.stack([*cartesian_from_polar(A, th), *cartesian_from_polar(0.5 * A, th)], axis=-1)
         a, b = taylor.residual(z, 0.01), exact.residual(z, 0.01)
         rel = np.abs(a - b).max() / np.abs(a).max()

@@ -8,11 +8,14 @@ import numpy as np
 import pytest
 
 from dynamics.errors import ParameterError
-from dynamics.model import GyroscopeModel
+from dynamics.model import GyroscopeModel, GyroscopeParameters
 from dynamics.timedomain import (ForceLaw, duffing_amplitude, first_harmonic, frequency_sweep, propagate,
                                  steady_state)
 
 TABLE1 = GyroscopeModel()
+#: Literal N (force factor 1): the sweeps below check the literal-N RK4 numbers of equations.md §(c)7
+#: (jump onset ≈ 294 V², 25.7 µm at (30, 30) V without pull-in, pull-in at Ω = 1.052 at (40, 40) V).
+LITERAL_N = GyroscopeParameters(force_factor=1.0)
 
 
 @pytest.mark.parametrize("force_law", ["exact", "taylor", "harmonic"])
@@ -82,7 +85,8 @@ def test_rk4_matches_dop853_steady_amplitudes(omega):
 
 
 def test_rk4_matches_dop853_on_large_amplitude_upper_branch():
-    m = GyroscopeModel(vd_V=30.0, va_V=30.0)
+    # Literal N: with the default factor 2, (30, 30) V is region C and the up sweep pulls in first.
+    m = GyroscopeModel(LITERAL_N, vd_V=30.0, va_V=30.0)
     up = frequency_sweep(m, np.linspace(0.98, 1.05, 15), direction="up")
     assert up.A_d[-1] > 0.6  # well up the hardening branch (≈ 0.7 x0)
     ref = steady_state(m, float(up.Omega[-1]), method="dop853", initial_state=up.state[-1])
@@ -92,8 +96,9 @@ def test_rk4_matches_dop853_on_large_amplitude_upper_branch():
 
 
 def test_electrostatic_hardening_jump_and_hysteresis():
-    # (V_D, V_A) = (30, 20) V: V_D·V_A = 600 V² is well beyond the ≈294 V² jump onset (§(c)7).
-    m = GyroscopeModel(vd_V=30.0, va_V=20.0)
+    # (V_D, V_A) = (30, 20) V: V_D·V_A = 600 V² is well beyond the ≈294 V² literal-N jump onset (§(c)7)
+    # and, with the literal N, below pull-in on both sweeps.
+    m = GyroscopeModel(LITERAL_N, vd_V=30.0, va_V=20.0)
     omega = np.linspace(0.99, 1.06, 36)
     up = frequency_sweep(m, omega, direction="up")
     down = frequency_sweep(m, omega, direction="down")
@@ -121,7 +126,7 @@ def test_newton_acceleration_matches_plain_marching():
 
 @pytest.fixture(scope="module")
 def pull_in_case():
-    m = GyroscopeModel(vd_V=40.0, va_V=40.0)
+    m = GyroscopeModel(LITERAL_N, vd_V=40.0, va_V=40.0)     # the literal-N case of §(c)7
     omega = np.linspace(0.98, 1.08, 51)
     return m, omega, frequency_sweep(m, omega, direction="up")
 
@@ -194,8 +199,9 @@ def test_propagate_bad_input():
 
 @pytest.mark.slow
 def test_dop853_sweep_reproduces_rk4_sweep_through_the_jump():
-    # The whole sweep path (carried state, settling, jump) with the reference integrator.
-    m = GyroscopeModel(vd_V=30.0, va_V=20.0)
+    # The whole sweep path (carried state, settling, jump) with the reference integrator; literal N,
+    # the jump-without-pull-in case of test_electrostatic_hardening_jump_and_hysteresis.
+    m = GyroscopeModel(LITERAL_N, vd_V=30.0, va_V=20.0)
     omega = np.linspace(1.0, 1.05, 16)
     rk = frequency_sweep(m, omega, direction="up")
     ref = frequency_sweep(m, omega, direction="up", method="dop853")
