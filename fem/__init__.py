@@ -12,7 +12,8 @@ from fem.beam import BeamModel, BeamPathResult, BeamSupport, NewtonSettings
 from fem.calibration import Calibration, default_calibration, load_calibration
 from fem.errors import CalibrationError, ConvergenceError, FemError, FemInputError, MeshError
 from fem.fit import fit_cubic_stiffness
-from fem.flexure import PAPER_DISPLACEMENTS_M, FlexureResult, solve_flexure_system
+from fem.flexure import PAPER_DISPLACEMENTS_M, FlexureResult, solve_flexure_system, solve_flexure_units
+from fem.calibrate import calibrate_supports
 from fem.geometry import PAPER_LAYOUT, FlexureLayout, TrapezoidSection
 from fem.material import DEFAULT_POISSON_RATIO, E0_PA, Material, youngs_modulus_Pa
 from fem.mesh import MESH_PRESETS, MeshDivisions
@@ -22,6 +23,7 @@ __all__ = [
     "BeamPathResult",
     "BeamSupport",
     "Calibration",
+    "calibrate_supports",
     "CalibrationError",
     "ConvergenceError",
     "DEFAULT_POISSON_RATIO",
@@ -42,5 +44,6 @@ __all__ = [
     "fit_cubic_stiffness",
     "load_calibration",
     "solve_flexure_system",
+    "solve_flexure_units",
     "youngs_modulus_Pa",
 ]

@@ -1,0 +1,42 @@
+"""The two-spring calibration at θ = 0, 300 K (coarse mesh here: the procedure, not the stored values)."""
+
+import json
+
+import pytest
+
+import fem
+from fem._cli import main
+from fem.calibrate import calibrate_supports
+
+
+@pytest.fixture(scope="module")
+def coarse_calibration():
+    return calibrate_supports(mesh="coarse")
+
+
+def test_calibration_hits_both_targets_and_records_them(coarse_calibration):
+    cal = coarse_calibration
+    r = fem.solve_flexure_system(0.0, 300.0, mesh="coarse", calibration=cal)
+    assert r.K_N_per_m == pytest.approx(340.711, rel=1e-5)
+    assert r.Gamma_N_per_m3 == pytest.approx(8.71285e10, rel=1e-5)
+    doc = cal.to_dict()
+    assert doc["inputs"]["mesh"] == {"length": 16, "width": 1, "depth": 2}
+    assert doc["achieved"]["K_N_per_m"] == pytest.approx(r.K_N_per_m, rel=1e-9)
+    # the springs are stiff but finite: they soften K by ~20 % (external) and Γ by ~30 % (internal)
+    assert 100 < cal.series_spring_N_per_m < 2000 and 1e5 < cal.axial_spring_N_per_m < 1e6
+
+
+def test_calibration_round_trips_through_json(coarse_calibration, tmp_path):
+    path = tmp_path / "cal.json"
+    path.write_text(json.dumps(coarse_calibration.to_dict()))
+    loaded = fem.load_calibration(path)
+    assert loaded == coarse_calibration and loaded.sha256 == coarse_calibration.sha256
+
+
+def test_cli_calibrate_writes_once(tmp_path, capsys):
+    out = tmp_path / "c.json"
+    assert main(["calibrate", "--mesh", "coarse", "--output", str(out)]) == 0
+    assert fem.load_calibration(out).document["inputs"]["theta_deg"] == 0.0
+    with pytest.raises(SystemExit) as exc:
+        main(["calibrate", "--mesh", "coarse", "--output", str(out)])
+    assert exc.value.code == 1 and "written once" in capsys.readouterr().err
