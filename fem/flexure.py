@@ -81,7 +81,7 @@ class FlexureResult:
         return out
 
 
-@functools.lru_cache(maxsize=4)
+@functools.lru_cache(maxsize=2)  # ~130 MB per (θ, mesh) pair of default-mesh models
 def _models(theta_deg: float, divisions: MeshDivisions, layout: FlexureLayout, k_s: float, k_a: float):
     section = layout.section(theta_deg)
     external = BeamModel(layout.external_length_m, section, divisions,
