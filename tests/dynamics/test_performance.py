@@ -3,7 +3,8 @@
 Trend tests compare model outputs at neighbouring inputs; each asserts a sign or an ordering that the
 paper states, with margins far above the solver tolerance (Newton to 1e-12, steady states to 1e-7
 relative), so a failure means the physics disagrees, not round-off. Operating point when not stated:
-Table 1 (zhang2022 stiffness, literal N, ξ = 1/Q).
+Table 1 (zhang2022 stiffness, ξ = 1/Q) with the project's forcing reading (force factor 2, both faces of
+each finger, equations.md §(c)7); tests of the literal-N reference numbers pass ``LITERAL_N``.
 """
 
 from __future__ import annotations
@@ -14,11 +15,14 @@ import numpy as np
 import pytest
 
 from dynamics.errors import ParameterError
-from dynamics.model import GyroscopeModel
+from dynamics.model import GyroscopeModel, GyroscopeParameters
 from dynamics._cli import main
 from dynamics.performance import (coriolis_gain_per_rate, fit_sensitivity,
                                   sensitivity, slowflow_sweep)
 from dynamics.timedomain import frequency_sweep
+
+#: The literal finger count N (force factor 1), under which equations.md quotes its reference numbers.
+LITERAL_N = GyroscopeParameters(force_factor=1.0)
 
 THETAS = (-2.0, -1.0, 0.0, 1.0, 2.0)
 
@@ -82,11 +86,17 @@ def test_linear_limit_sense_over_drive_is_G_over_xi_detuned():
 
 
 def test_claim21_sense_output_is_nearly_linear_over_the_operating_range():
-    """Fig. 19 (V_E = 15 V, θ = ±1): A_s(ω_z) is close to S ω_z; δ_NL below 1 %."""
+    """Fig. 19 (V_E = 15 V, θ = ±1): A_s(0) = 0 and A_s rises monotonically over 0…50 rad/s, so the LSQ
+    S is defined. The paper gives no δ_NL for Fig. 19: with the literal N δ_NL is below 1 % (measured
+    0.22 %, 0.83 %); the default (doubled) forcing drives a larger, more nonlinear drive amplitude, so
+    δ_NL is larger (measured 0.87 %, 2.6 %) and so is S."""
     for th in (-1.0, 1.0):
         r = sensitivity(GyroscopeModel(theta_deg=th, vd_V=15.0, va_V=15.0))
-        assert r.success and r.nonlinearity < 0.01
-        assert r.A_s_m[0] == 0.0 and np.all(np.diff(r.A_s_m) > 0)
+        lit = sensitivity(GyroscopeModel(LITERAL_N, theta_deg=th, vd_V=15.0, va_V=15.0))
+        assert r.success and lit.success and lit.nonlinearity < 0.01
+        assert r.nonlinearity > lit.nonlinearity and r.S_m_per_rad_s > lit.S_m_per_rad_s
+        for res in (r, lit):
+            assert res.A_s_m[0] == 0.0 and np.all(np.diff(res.A_s_m) > 0)
 
 
 def test_claim22_S_and_nonlinearity_rise_with_VE(ve_theta_table):
@@ -137,14 +147,20 @@ def test_claim19_claim20_amplitude_falls_then_rises_with_theta_and_extremes(peak
 
 
 def test_sweep_hysteresis_and_pull_in_match_the_reference_notes():
-    """equations.md §(c)7 (literal N): (30, 30) V climbs to ≈ 25.7 µm and jumps down without pull-in;
-    (40, 40) V pulls in on the upward sweep only (near Ω = 1.052)."""
+    """equations.md §(c)7 (literal N, hence LITERAL_N): (30, 30) V climbs to ≈ 25.7 µm and jumps down
+    without pull-in; (40, 40) V pulls in on the upward sweep only (near Ω = 1.052). With the default
+    factor 2 the same sweeps give the paper's C and D: (30, 30) pulls in on the upward sweep only,
+    (40, 40) on both."""
     om = np.arange(0.95, 1.1, 1e-3)
-    p = GyroscopeModel(vd_V=30.0, va_V=30.0).nondim
+    for (vd, va), both in (((30.0, 30.0), False), ((40.0, 40.0), True)):
+        p = GyroscopeModel(vd_V=vd, va_V=va).nondim
+        up, down = slowflow_sweep(p, om, sense=False), slowflow_sweep(p, om, direction="down", sense=False)
+        assert up.pulled_in and down.pulled_in == both, (vd, va)
+    p = GyroscopeModel(LITERAL_N, vd_V=30.0, va_V=30.0).nondim
     up = slowflow_sweep(p, om, sense=False)
     assert not up.pulled_in and np.nanmax(up.A_d_m) == pytest.approx(25.7e-6, rel=0.01)
     assert up.jumped.any()
-    p = GyroscopeModel(vd_V=40.0, va_V=40.0).nondim
+    p = GyroscopeModel(LITERAL_N, vd_V=40.0, va_V=40.0).nondim
     up, down = slowflow_sweep(p, om, sense=False), slowflow_sweep(p, om, direction="down", sense=False)
     assert up.pulled_in and up.pull_in_Omega == pytest.approx(1.052, abs=3e-3)
     assert not down.pulled_in
@@ -157,10 +173,14 @@ def test_pulled_in_working_point_reports_no_sensitivity():
 
 
 def test_cli_sensitivity_json(capsys):
-    assert main(["sensitivity", "--vd", "30", "--va", "10", "--theta", "0", "--json"]) == 0
+    # 5.73e-8 m/(rad/s) is the literal-N Table-1 value (--force-factor 1); the default doubled forcing
+    # drives a larger drive amplitude and so a larger Coriolis output.
+    assert main(["sensitivity", "--vd", "30", "--va", "10", "--theta", "0", "--force-factor", "1", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["S_m_per_rad_s"] == pytest.approx(5.73e-8, rel=0.01)
     assert 0 <= data["nonlinearity"] < 0.05 and data["surrogate"] == "zhang2022@1"
+    assert main(["sensitivity", "--vd", "30", "--va", "10", "--theta", "0", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["S_m_per_rad_s"] > data["S_m_per_rad_s"]
 
 
 @pytest.mark.parametrize("argv, match", [

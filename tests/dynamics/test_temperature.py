@@ -1,8 +1,10 @@
 """Temperature stability at the 300 K working frequency (eq. 35) and claims 23–25.
 
 Claim 24 (Fig. 22): A_s rises 10 % at 360 K and falls 21.5 % at 240 K (Table-1 case). The issue's
-tolerance is 3 percentage points; the reference notes (equations.md §(c)6) predict −20.0 % / +9.2 % for
-ξ = 1/Q, and ξ = 1/(2Q) would give −27.2 % / +26.7 % (outside), so this test also decides ξ.
+tolerance is 3 percentage points. The reference notes (equations.md §(c)6) decide ξ with the literal N:
+−20.0 % / +9.2 % for ξ = 1/Q, −27.2 % / +26.7 % for ξ = 1/(2Q) (outside). With the project's forcing
+reading (factor 2, §(c)7) the model gives −17.5 % / +10.9 %: 360 K agrees, 240 K is 4 pp short; the
+tests below pin both and show that the 240 K change follows the forcing scale.
 """
 
 from __future__ import annotations
@@ -20,21 +22,56 @@ from dynamics.temperature import temperature_stability
 T5 = (240.0, 270.0, 300.0, 330.0, 360.0)
 
 
+#: The literal finger count N (force factor 1), under which equations.md §(c)6 decides ξ.
+LITERAL_N = GyroscopeParameters(force_factor=1.0)
+T3 = (240.0, 300.0, 360.0)
+
+
 @pytest.fixture(scope="module")
 def table1():
     return temperature_stability(GyroscopeModel(theta_deg=0.0, vd_V=30.0, va_V=10.0))
 
 
-def test_claim24_output_change_within_3pp(table1):
+def _changes(factor: float, va_V: float = 10.0) -> tuple[float, float]:
+    r = temperature_stability(GyroscopeModel(GyroscopeParameters(force_factor=factor), vd_V=30.0, va_V=va_V), T3)
+    return r.change_at_240K, r.change_at_360K
+
+
+def test_claim24_literal_N_is_within_3pp():
+    """equations.md §(c)6 (literal N, ξ = 1/Q): −20.0 % / +9.2 %, both within 3 pp of the paper."""
+    c240, c360 = _changes(1.0)
+    assert c240 == pytest.approx(-0.200, abs=0.001) and c360 == pytest.approx(0.092, abs=0.001)
+    assert c360 == pytest.approx(0.10, abs=0.03) and c240 == pytest.approx(-0.215, abs=0.03)
+
+
+def test_claim24_default_forcing_misses_240K_and_the_change_follows_the_forcing(table1):
+    """Default factor 2: −17.5 % / +10.9 % (equations.md §(c)7 quotes the same for 2N). The 360 K change
+    agrees within 3 pp, the 240 K one does not — reported as a disagreement in claims.md, not tuned.
+    The cause is the forcing scale: the 240 K drop shrinks monotonically as the factor grows through
+    the whole band 1.7–2.9 that reproduces Figs. 11b/14 (so no factor there meets both), and it
+    depends on V_A much as on the factor (forcing ∝ N·V_D·V_A): factor 2 at V_A = 10 V is within 1 pp
+    of factor 1 at V_A = 20 V (measured 0.4 pp; not exact because the electrostatic spring ∝ N·V_D²)."""
+    assert table1.change_at_240K == pytest.approx(-0.175, abs=0.001)
+    assert table1.change_at_360K == pytest.approx(0.109, abs=0.001)
     assert table1.change_at_360K == pytest.approx(0.10, abs=0.03)
-    assert table1.change_at_240K == pytest.approx(-0.215, abs=0.03)
+    assert abs(table1.change_at_240K + 0.215) > 0.03                     # the disagreement is real
+    c240 = [_changes(f)[0] for f in (1.0, 1.7, 2.0, 2.9)]
+    assert np.all(np.diff(c240) > 0)
+    assert all(abs(c + 0.215) > 0.03 for c in c240[1:])
+    assert table1.change_at_240K == pytest.approx(_changes(1.0, va_V=20.0)[0], abs=0.01)
 
 
-def test_claim24_rejects_xi_half_over_Q():
-    """ξ = 1/(2Q) (Q doubled in the model) moves the 360 K change far outside the 3 pp band."""
-    m = GyroscopeModel(GyroscopeParameters(quality_factor=2 * 116.95), None, 0.0, 300.0, 30.0, 10.0)
-    r = temperature_stability(m, (240.0, 300.0, 360.0))
-    assert abs(r.change_at_360K - 0.10) > 0.1 and abs(r.change_at_240K + 0.215) > 0.03
+@pytest.mark.parametrize("factor", [1.0, 2.0])
+def test_claim24_rejects_xi_half_over_Q(factor):
+    """ξ = 1/(2Q) (Q doubled in the model) moves the 360 K change far outside the 3 pp band, with the
+    literal N (−27.2 % / +26.7 %, equations.md §(c)6) and with the default factor 2 (measured +21.3 %)."""
+    m = GyroscopeModel(GyroscopeParameters(quality_factor=2 * 116.95, force_factor=factor), None, 0.0, 300.0,
+                       30.0, 10.0)
+    r = temperature_stability(m, T3)
+    assert abs(r.change_at_360K - 0.10) > 0.1
+    if factor == 1.0:
+        assert r.change_at_240K == pytest.approx(-0.272, abs=0.002)
+        assert r.change_at_360K == pytest.approx(0.267, abs=0.002)
 
 
 def test_working_frequency_is_held_at_300K(table1):
@@ -63,7 +100,7 @@ def test_kappa_is_the_largest_relative_S_change(table1):
 @pytest.fixture(scope="module")
 def kappa_grid():
     out = {}
-    for ve in (5.0, 15.0, 25.0):
+    for ve in (2.5, 10.0, 15.0, 25.0):
         for th in (-2.0, 0.0, 2.0):
             r = temperature_stability(GyroscopeModel(theta_deg=th, vd_V=ve, va_V=ve), T5)
             assert r.success, r.message
@@ -72,8 +109,11 @@ def kappa_grid():
 
 
 def test_claim25_kappa_rises_then_falls_with_VE_and_is_smaller_at_large_VE(kappa_grid):
+    """κ depends on V_E through the forcing N·V_E², so with the default factor 2 the maximum sits near
+    V_E ≈ 7.5–10 V (measured; literal N: ≈ 10–14 V, i.e. about √2 higher): the grid 2.5, 10, 25 V
+    brackets it."""
     for th in (-2.0, 0.0, 2.0):
-        k = [kappa_grid[ve, th] for ve in (5.0, 15.0, 25.0)]
+        k = [kappa_grid[ve, th] for ve in (2.5, 10.0, 25.0)]
         assert k[1] > k[0] and k[1] > k[2], (th, k)
         assert k[2] < k[1]
 
@@ -92,8 +132,9 @@ def test_cli_temperature_stability_json(capsys):
     assert code == 0
     data = json.loads(capsys.readouterr().out)
     assert data["temperature_K"] == [240.0, 300.0, 360.0]
-    assert data["change_at_240K"] == pytest.approx(-0.20, abs=0.01)
-    assert data["change_at_360K"] == pytest.approx(0.092, abs=0.01)
+    # default factor 2: equations.md §(c)7 quotes −17.5 % / +10.9 % for 2N
+    assert data["change_at_240K"] == pytest.approx(-0.175, abs=0.01)
+    assert data["change_at_360K"] == pytest.approx(0.109, abs=0.01)
     assert data["kappa"] > 0
 
 
