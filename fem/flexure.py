@@ -182,9 +182,16 @@ def solve_flexure_units(theta_deg: float, temperature_K: float, *, mesh: str | M
         theta = float(theta_deg)
     except (TypeError, ValueError):
         raise FemInputError(f"theta_deg must be a number of degrees. Got {theta_deg!r} instead.") from None
-    if not math.isfinite(float(poisson_ratio)):
+    try:
+        nu = float(poisson_ratio)
+    except (TypeError, ValueError):
+        nu = math.nan
+    if not math.isfinite(nu):
         raise FemInputError(f"poisson_ratio must be a finite number in (-1, 0.5). Got {poisson_ratio!r} instead.")
-    material = Material.silicon(T, poisson_ratio=poisson_ratio, thermal_strain=thermal_strain)
+    material = Material.silicon(T, poisson_ratio=nu, thermal_strain=bool(thermal_strain))
+    if calibration is not None and not isinstance(calibration, Calibration):
+        raise FemInputError(f"calibration must be a fem.Calibration or None; load a file with "
+                            f"fem.load_calibration(path). Got {type(calibration).__name__} instead.")
     cal = calibration if calibration is not None else default_calibration()
     external, internal = flexure_models(theta, mesh=mesh, calibration=cal, layout=layout)
     scale = material.E_Pa / E0_PA
@@ -204,7 +211,7 @@ def solve_flexure_units(theta_deg: float, temperature_K: float, *, mesh: str | M
         external_newton_iterations=ext.newton_iterations, internal_newton_iterations=inn.newton_iterations,
         residual_norm_N=[max(a, b) for a, b in zip(ext.residual_norm_N, inn.residual_norm_N)],
         step_cuts=ext.step_cuts + inn.step_cuts, youngs_modulus_Pa=material.E_Pa,
-        poisson_ratio=float(poisson_ratio), thermal_strain=bool(thermal_strain),
+        poisson_ratio=nu, thermal_strain=bool(thermal_strain),
         mesh=mesh_divisions(mesh).to_dict(), n_dofs={"external": external.n_dofs, "internal": internal.n_dofs},
         calibration={"series_spring_N_per_m": cal.series_spring_N_per_m,
                      "axial_spring_N_per_m": cal.axial_spring_N_per_m,

@@ -31,9 +31,20 @@ def test_bad_displacements(x):
         fem.solve_flexure_system(0.0, 300.0, mesh="coarse", displacement_m=x)
 
 
-def test_bad_poisson_ratio():
+@pytest.mark.parametrize("nu", [0.5, -1.0, float("nan"), "abc", None])
+def test_bad_poisson_ratio(nu):
     with pytest.raises(fem.FemInputError, match="poisson_ratio must"):
-        fem.solve_flexure_system(0.0, 300.0, mesh="coarse", poisson_ratio=0.5)
+        fem.solve_flexure_system(0.0, 300.0, mesh="coarse", poisson_ratio=nu)
+
+
+def test_calibration_must_be_an_object():
+    with pytest.raises(fem.FemInputError, match="fem.load_calibration"):
+        fem.solve_flexure_system(0.0, 300.0, mesh="coarse", calibration="data/calibration/x.json")
+
+
+def test_unknown_keyword_is_an_error():
+    with pytest.raises(TypeError):
+        fem.solve_flexure_system(0.0, 300.0, mesh="coarse", poisson=0.3)
 
 
 def test_bad_calibration_files(tmp_path):
