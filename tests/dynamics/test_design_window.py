@@ -1,6 +1,9 @@
 """Design window under θ spread and temperature: validation by spot checks.
 
-A small grid keeps this fast: V_D, V_A ∈ {10, 25, 40} V, θ = 0 ± 0.5° (2 samples), T ∈ {240, 360} K.
+A small grid keeps this fast: V_D, V_A ∈ {10, 20, 40} V, θ = 0 ± 0.5° (2 samples), T ∈ {240, 360} K,
+default forcing (factor 2, equations.md §(c)7). The regions depend almost only on N·V_D·V_A, so with
+factor 2 the A/B limit on V_A = V_D lies near 21 V (≈ 30 V with the literal N): (20, 20) V is inside,
+(40, 40) V outside.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from dynamics.errors import ParameterError
 from dynamics.model import GyroscopeModel
 from dynamics.performance import sensitivity
 
-GRID = np.array([10.0, 25.0, 40.0])
+GRID = np.array([10.0, 20.0, 40.0])
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +30,7 @@ def window():
 
 
 def test_window_is_nonempty_and_excludes_high_forcing(window):
-    assert window.feasible[0, 0] and window.feasible[1, 1]       # (10,10), (25,25) V
+    assert window.feasible[0, 0] and window.feasible[1, 1]       # (10,10), (20,20) V
     assert not window.feasible[2, 2]                               # (40,40) V pulls in
     assert window.best_vd_V is not None
     # the spread can only remove points: feasible ⊆ nominal-feasible
@@ -40,7 +43,7 @@ def test_worst_case_S_is_the_minimum_over_chips(window):
     S = []
     for th in (-0.5, 0.5):
         for T in (240.0, 360.0):
-            m300 = GyroscopeModel(theta_deg=th, temperature_K=300.0, vd_V=25.0, va_V=25.0)
+            m300 = GyroscopeModel(theta_deg=th, temperature_K=300.0, vd_V=20.0, va_V=20.0)
             m = m300.with_operating_point(temperature_K=T)
             S.append(sensitivity(m, Omega=m300.omega_x_rad_per_s / m.omega_x_rad_per_s).S_m_per_rad_s)
     assert window.worst_S_m_per_rad_s[i, j] == pytest.approx(min(S), rel=1e-9)
