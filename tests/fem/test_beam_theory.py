@@ -62,3 +62,16 @@ def test_section_integrals_are_exact():
     a = 2 * s.height_m * s.tan_theta / s.width_top_m  # equations.md §2.3 closed form
     ratio = s.second_moment_lateral_m4 / TrapezoidSection(0.0).second_moment_lateral_m4
     assert ratio == pytest.approx(1 - 1.5 * a + a**2 - a**3 / 4, rel=1e-12)
+
+
+def test_nominal_layout_matches_the_beam_theory_estimate():
+    """Rigid frames and clamped roots (no k_s, k_a): the issue's beam-theory estimate of the layout is
+    K ≈ 400.6 N/m, Γ ≈ 1.19e11 N/m³; the 3-D solid adds the ≈ 1.7 % Poisson stiffening seen above."""
+    x = np.arange(16) * 2e-6
+    si = Material(E, 0.28)
+    section = TrapezoidSection(0.0)
+    external = BeamModel(800e-6, section, MESH_PRESETS["default"], BeamSupport("free")).solve_path(x, si)
+    internal = BeamModel(1660e-6, section, MESH_PRESETS["default"], BeamSupport("fixed")).solve_path(x, si)
+    K, G, _ = fit_cubic_stiffness(x, 4 * external.force_N + 4 * internal.force_N)
+    assert K == pytest.approx(400.6, rel=0.025)
+    assert G == pytest.approx(1.19e11, rel=0.025)
