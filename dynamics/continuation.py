@@ -70,6 +70,10 @@ class ContinuationOptions:
                                 f"{self.ds_min!r}, {self.ds_initial!r}, {self.ds_max!r}.")
 
 
+class _OutsideDomain(Exception):
+    """A trial point where the residual is undefined (e.g. Ω² = 1 + σ ≤ 0); the corrector rejects it."""
+
+
 @dataclass
 class _Curve:
     y: list[Array] = field(default_factory=list)
@@ -97,7 +101,10 @@ def _correct(fun: Residual, y_pred: Array, t: Array, tol: float, max_iter: int) 
     """
     y = y_pred.copy()
     for it in range(1, max_iter + 1):
-        F, J = fun(y)
+        try:
+            F, J = fun(y)
+        except _OutsideDomain:          # a diverging iterate left the physical domain: no solution here
+            return None
         if not (np.all(np.isfinite(F)) and np.all(np.isfinite(J))):
             return None
         B = np.vstack([J, t])
@@ -313,6 +320,8 @@ class _ResponseProblem:
         self.n = 4 if sense else 2
 
     def fun(self, y: Array) -> tuple[Array, Array]:
+        if not y[-1] > -1.0:            # Ω = √(1 + σ) must be real; only a wild Newton iterate gets here
+            raise _OutsideDomain(f"sigma = {y[-1]!r} <= -1 (imaginary Omega)")
         if self.n == 2:
             S, J = self.flow.drive_derivatives(y[:2], y[2], order=1)
         else:

@@ -155,3 +155,35 @@ def test_averaging_figures_cli(tmp_path, capsys):
     assert main(["averaging-figures", "--out", str(tmp_path), "--rk-points", "0", "--no-sets"]) == 0
     names = sorted(p.name for p in tmp_path.glob("*.png"))
     assert "fig14_C.png" in names and "fig11b.png" in names and len(names) == 9
+
+
+def test_corrector_rejects_iterates_with_imaginary_omega_without_evaluating_them():
+    """A Newton iterate at σ ≤ −1 (Ω² ≤ 0) is not a state: the corrector returns no solution instead of
+    evaluating √(1 + σ) (a NaN, and a RuntimeWarning, before the guard)."""
+    import warnings
+
+    from dynamics.continuation import ContinuationOptions, _correct, _ResponseProblem
+    from dynamics.slowflow import SlowFlow
+
+    p = GyroscopeModel(vd_V=30.0, va_V=10.0).nondim
+    prob = _ResponseProblem(SlowFlow(p), (-0.2, 0.4), 0.9, ContinuationOptions(), sense=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert _correct(prob.fun, np.array([0.1, 0.2, -1.5]), np.array([0.0, 0.0, 1.0]), 1e-10, 8) is None
+        # a valid predictor still converges: the small-amplitude state at Ω = 0.9
+        y = _correct(prob.fun, np.array([0.0, 0.0, 0.81 - 1.0]), np.array([0.0, 0.0, 1.0]), 1e-10, 8)
+        assert y is not None and np.allclose(prob.fun(y[0])[0], 0.0, atol=1e-12)
+
+
+def test_response_near_pull_in_raises_no_runtime_warning():
+    """A case like the design-window spot checks that triggered `invalid value encountered in sqrt`
+    (V_D = 25 V just above the B|C boundary; without the guard a corrector iterate near pull-in ran to
+    σ < −1). The NaN was caught by the corrector, so the classification (C) is the same with the guard."""
+    import warnings
+
+    from dynamics.regions import classify_region
+
+    m = GyroscopeModel(theta_deg=0.5, temperature_K=300.0, vd_V=25.0, va_V=19.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        assert classify_region(m.nondim).region == "C"
