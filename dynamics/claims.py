@@ -290,16 +290,59 @@ def _c23(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
     return (f"sense-peak frequency varies {100 * var:.3f} % over 240–360 K", var < 0.01, "")
 
 
+#: Relative dK/dT of the published K(θ, T) fit (eq. 16) in 1/K, the reference for claim 24's note.
+_PUBLISHED_K_T_SLOPE_PER_K = -6.06e-5
+#: Force factors that reproduce the Fig. 11b jump and the Fig. 14 regions (dynamics.regions docstring).
+_FIG14_FACTOR_BAND = (1.7, 2.9)
+
+
+def _pct_pair(pair: Any) -> str:
+    return f"{100 * pair[0]:+.1f} % / {100 * pair[1]:+.1f} %"
+
+
 def _c24(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:
     c240, c360 = v["change_240K"], v["change_360K"]
-    ok = abs(c360 - 0.10) <= 0.03 and abs(c240 + 0.215) <= 0.03
-    return (f"{100 * c360:+.2f} % at 360 K, {100 * c240:+.2f} % at 240 K (Table 1: 30 V, 10 V, θ = 0, "
-            f"ω_z = 50 rad/s)", ok,
-            "within 3 pp; ξ = 1/Q (ξ = 1/(2Q) would give ≈ −27 % / +27 %, equations.md §(c)6)" if ok else
-            "outside the 3 pp band: the change is set by the fractional stiffness drop K(T)/K(300 K) − 1 (the drive "
-            f"detunes from ω_x(T)); this surrogate's dK/dT/K = {v.get('K_T_slope_per_K', float('nan')):.3g} 1/K "
-            "against −6.06e-5 1/K in the published fit (which is 21 % steeper than its own υ = −5e-5 1/K); "
-            "tests/dynamics/test_temperature.py checks that this alone explains the difference")
+    ok240, ok360 = abs(c240 + 0.215) <= 0.03, abs(c360 - 0.10) <= 0.03
+    ok = ok240 and ok360
+    ff = float(v["force_factor"])
+    computed = (f"{100 * c360:+.2f} % at 360 K, {100 * c240:+.2f} % at 240 K (Table 1: 30 V, 10 V, θ = 0, "
+                f"ω_z = 50 rad/s, N factor {ff:g})")
+    by_factor = v.get("change_by_force_factor")
+    half = v.get("change_xi_half_over_Q")
+    forcing = ""
+    if by_factor:
+        keys = sorted(by_factor, key=float)
+        forcing = ("240 K / 360 K change vs N factor (equations.md §(c)7): "
+                   + "; ".join(f"{k}: {_pct_pair(by_factor[k])}" for k in keys))
+    half_txt = f"ξ = 1/(2Q) gives {_pct_pair(half)} (240 K / 360 K)" if half else ""
+    if ok:
+        note = "within 3 pp; ξ = 1/Q (equations.md §(c)6)" + (f"; {half_txt}, outside" if half_txt else "")
+        return computed, ok, note + (f". {forcing}" if forcing else "")
+    parts = [f"outside the 3 pp band at {'240 K' if not ok240 else ''}{' and ' if not (ok240 or ok360) else ''}"
+             f"{'360 K' if not ok360 else ''}"]
+    slope = v.get("K_T_slope_per_K")
+    if slope is not None and abs(slope / _PUBLISHED_K_T_SLOPE_PER_K - 1) > 0.05:
+        parts.append("the change is set by the fractional stiffness change K(T)/K(300 K) − 1 (the drive detunes "
+                     f"from ω_x(T)); this surrogate's dK/dT/K = {slope:.3g} 1/K against "
+                     f"{_PUBLISHED_K_T_SLOPE_PER_K:.3g} 1/K in the published fit (which is 21 % steeper than its "
+                     "own υ = −5e-5 1/K); tests/dynamics/test_temperature.py checks that this alone explains the "
+                     "difference")
+    if forcing:
+        parts.append("the change depends on the forcing scale N·V_D·V_A (the hardening of the drive response): "
+                     + forcing)
+        band = [k for k in by_factor if _FIG14_FACTOR_BAND[0] <= float(k) <= _FIG14_FACTOR_BAND[1]]
+        if band and not ok240 and all(abs(by_factor[k][0] + 0.215) > 0.03 for k in band):
+            lit = by_factor.get("1")
+            lit_in = lit is not None and abs(lit[0] + 0.215) <= 0.03 and abs(lit[1] - 0.10) <= 0.03
+            parts.append(f"every factor in {_FIG14_FACTOR_BAND[0]:g}–{_FIG14_FACTOR_BAND[1]:g} (the band that "
+                         "reproduces Figs. 11b/14, dynamics.regions) misses −21.5 % ± 3 pp at 240 K"
+                         + (", while the literal N (which misses Figs. 11b/14) is inside: the paper's figures and "
+                            "this number are not consistent under one forcing with ξ = 1/Q" if lit_in else "")
+                         + "; the factor was not tuned to this claim")
+    if half_txt:
+        half_ok = abs(half[0] + 0.215) <= 0.03 and abs(half[1] - 0.10) <= 0.03
+        parts.append(half_txt + (", inside the band" if half_ok else ", so ξ = 1/(2Q) does not rescue it"))
+    return computed, ok, "; ".join(parts)
 
 
 def _c25(v: Mapping[str, Any]) -> tuple[str, bool | None, str]:

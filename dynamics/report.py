@@ -15,6 +15,7 @@ conclusions are recomputed per surrogate and tabulated in ``comparison.md``/``co
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import math
@@ -271,6 +272,20 @@ def _temperature_values(st: Study) -> None:
     st.values["change_360K"] = r.change_at_360K
     st.values["kappa_table1"] = r.kappa
     st.values["peak_frequency_variation"] = r.peak_frequency_variation
+    # How the Table-1 changes depend on the forcing scale (equations.md §(c)6-7) and on ξ = 1/(2Q):
+    # the evidence for claim 24's note, at the study's surrogate.
+    by_factor = {}
+    # 1 = literal N; 1.7 and 2.9 bound the factors that reproduce Figs. 11b/14 (dynamics.regions).
+    for factor in sorted({1.0, 1.7, 2.0, 2.9, float(st.params.force_factor)}):
+        params = dataclasses.replace(st.params, force_factor=factor)
+        rf = temperature_stability(GyroscopeModel(params, st.stiffness, 0.0, 300.0, 30.0, 10.0, 50.0),
+                                   (240.0, 300.0, 360.0))
+        by_factor[f"{factor:g}"] = [rf.change_at_240K, rf.change_at_360K]
+    st.values["change_by_force_factor"] = by_factor
+    half = dataclasses.replace(st.params, quality_factor=2.0 * st.params.quality_factor)
+    rh = temperature_stability(GyroscopeModel(half, st.stiffness, 0.0, 300.0, 30.0, 10.0, 50.0),
+                               (240.0, 300.0, 360.0))
+    st.values["change_xi_half_over_Q"] = [rh.change_at_240K, rh.change_at_360K]
 
 
 def _fig19_values(st: Study) -> None:
@@ -296,7 +311,8 @@ COMPUTATIONS: list[tuple[str, Callable[[Study], None], tuple[str, ...]]] = [
                                       "fig18_theta_peak_sense_um")),
     ("Fig. 19", _fig19_values, ("fig19", "_fig19_results")),
     ("temperature", _temperature_values, ("change_240K", "change_360K", "kappa_table1",
-                                          "peak_frequency_variation", "temperature_table1")),
+                                          "peak_frequency_variation", "temperature_table1",
+                                          "change_by_force_factor", "change_xi_half_over_Q")),
     ("V_E x theta grid", _performance_grid, ("grid",)),
 ]
 #: computations a figure needs when the report is restricted with ``only``

@@ -102,5 +102,36 @@ def test_fast_report_produces_every_fast_figure_and_the_claims(tmp_path, capsys)
         assert any(name.startswith(f"fig{n:02d}_") for name in names), n
     doc = json.loads((tmp_path / "claims.json").read_text())
     verdicts = {c["number"]: c["verdict"] for c in doc["claims"]}
-    assert all(verdicts[n] == "agrees" for n in (19, 20, 21, 22, 23, 24, 25))
+    assert doc["force_factor"] == 2.0
+    # Figs. 11b/14 agree under the default forcing reading (equations.md §(c)7); claim 24 misses at
+    # 240 K under it and the note gives the forcing dependence with the literal-N value.
+    assert all(verdicts[n] == "agrees" for n in (11, 13, 19, 20, 21, 22, 23, 25))
+    by_n = {c["number"]: c for c in doc["claims"]}
+    assert verdicts[24] == "DISAGREES" and "forcing scale" in by_n[24]["note"]
+    # equations.md §(c)6-7: −20.0 % / +9.2 % with the literal N, −17.5 % / +10.9 % with 2N
+    assert "1: -20.0 % / +9.2 %" in by_n[24]["note"] and "2: -17.5 % / +10.9 %" in by_n[24]["note"]
     assert all(c["note"] for c in doc["claims"] if c["verdict"] == "DISAGREES")
+
+
+def _claim24(c240, c360, factor=2.0, slope=-6.06e-5, by_factor=None, half=None):
+    v = {"change_240K": c240, "change_360K": c360, "force_factor": factor, "K_T_slope_per_K": slope}
+    if by_factor is not None:
+        v["change_by_force_factor"] = by_factor
+    if half is not None:
+        v["change_xi_half_over_Q"] = half
+    return {r.number: r for r in evaluate_claims(v)}[24]
+
+
+def test_claim24_note_names_the_cause_it_was_given():
+    """3 pp band on both temperatures; the note blames the stiffness slope only when the surrogate's
+    slope differs from the published fit, and the forcing only when the forcing table is given."""
+    ok = _claim24(-0.200, 0.092, factor=1.0)
+    assert ok.agrees and "within 3 pp" in ok.note
+    band = {"1": [-0.200, 0.092], "1.7": [-0.181, 0.106], "2": [-0.175, 0.109], "2.9": [-0.162, 0.117]}
+    bad = _claim24(-0.175, 0.109, by_factor=band, half=[-0.218, 0.213])
+    assert bad.agrees is False and "at 240 K;" in bad.note and "forcing scale" in bad.note
+    assert "every factor in 1.7–2.9" in bad.note and "literal N" in bad.note
+    assert "does not rescue it" in bad.note and "stiffness change" not in bad.note
+    fem = _claim24(-0.16, 0.092, factor=1.0, slope=-5e-5)
+    assert fem.agrees is False and "stiffness change" in fem.note and "forcing" not in fem.note
+    assert _claim24(-0.215, 0.16).note.startswith("outside the 3 pp band at 360 K")
