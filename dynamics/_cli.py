@@ -1,9 +1,10 @@
 """Command line of the dynamics package: ``python -m dynamics <subcommand>``.
 
-Core subcommands: ``model``, ``pull-in``, ``sweep``, ``figures``. The averaging engineer's modules
-(:mod:`dynamics.slowflow`, ``continuation``, ``transition``, ``regions``) add theirs (``response``,
-``region``, ``transition-sets``) through an ``add_subcommands(subparsers)`` function each; a subcommand
-registers its handler with ``set_defaults(func=handler)`` where ``handler(args) -> int``.
+Core subcommands here: ``model``, ``pull-in``, ``sweep``, ``figures``. The analysis modules add theirs
+through an ``add_subcommands(subparsers)`` function each (:data:`SUBCOMMAND_MODULES`: ``response``,
+``averaging-figures``, ``region``, ``transition-sets``, ``sensitivity``, ``temperature-stability``,
+``design-window``, ``report``); a subcommand registers its handler with ``set_defaults(func=handler)``
+where ``handler(args) -> int``.
 """
 
 from __future__ import annotations
@@ -21,11 +22,10 @@ import numpy as np
 from dynamics.errors import DynamicsError
 from dynamics.model import PAPER_FORCE_FACTOR, GyroscopeModel, GyroscopeParameters
 
-logger = logging.getLogger("dynamics")
 
-#: Modules of the averaging engineer that may contribute subcommands.
-PLUGIN_MODULES = ("slowflow", "continuation", "transition", "regions",
-                  "performance", "temperature", "design_window", "report")
+#: Modules that contribute subcommands through ``add_subcommands(subparsers)``.
+SUBCOMMAND_MODULES = ("continuation", "regions", "transition",
+                      "performance", "temperature", "design_window", "report")
 
 
 def add_force_factor_option(p: argparse.ArgumentParser) -> None:
@@ -124,25 +124,13 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
-def _register_plugins(sub: Any) -> None:
-    for name in PLUGIN_MODULES:
-        try:
-            module = importlib.import_module(f"dynamics.{name}")
-        except ModuleNotFoundError as err:
-            if err.name == f"dynamics.{name}":
-                continue
-            logger.warning("dynamics.%s could not be imported (%s); its subcommands are unavailable", name, err)
-            continue
-        except Exception as err:  # a sibling module mid-edit must not break the core commands
-            logger.warning("dynamics.%s could not be imported (%s); its subcommands are unavailable", name, err)
-            continue
-        register = getattr(module, "add_subcommands", None)
-        if callable(register):
-            register(sub)
+def _register_module_subcommands(sub: Any) -> None:
+    for name in SUBCOMMAND_MODULES:
+        importlib.import_module(f"dynamics.{name}").add_subcommands(sub)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with core and plugin subcommands."""
+    """The argument parser with the core and the analysis-module subcommands."""
     parser = argparse.ArgumentParser(prog="python -m dynamics",
                                      description="Nonlinear dynamics of the inclined-comb MEMS gyroscope.")
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
@@ -180,7 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--points", type=int, default=120, help="stations per RK sweep (default 120)")
     p.set_defaults(func=_cmd_figures)
 
-    _register_plugins(sub)
+    _register_module_subcommands(sub)
     return parser
 
 
