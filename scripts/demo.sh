@@ -26,7 +26,7 @@ echo "== 4/5 drive and sense frequency response at V_D = 30 V, V_A = 10 V, theta
 $py -m dynamics response --vd 30 --va 10 --theta 0 --surrogate quick@latest --store "$out/surrogates" \
     --plot "$out/figures/response_30V_10V_theta0.png" --json > "$out/response.json"
 
-echo "== 5/5 fast report: a subset of the paper's figures and the claims table" >&2
-$py -m dynamics report --fast --out "$out/report"
+echo "== 5/5 fast report: a subset of the paper's figures, the claims table, published vs FEM surrogate" >&2
+$py -m dynamics report --fast --out "$out/report" --compare fem-paper@1
 
 echo "done: figures in $out/figures, report in $out/report" >&2
