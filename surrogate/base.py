@@ -59,8 +59,9 @@ class StiffnessSurrogate(ABC):
         InvalidInputError
             (a ValueError) If an input is not finite or T <= 0 K.
         OutOfDomainError
-            If a point lies outside `domain` and `extrapolate` is False. With `extrapolate=True`
-            a :class:`UserWarning` is issued instead.
+            If a point lies outside `domain` and `extrapolate` is False (with `extrapolate=True`
+            a :class:`UserWarning` is issued instead), or if K or Γ is not finite at some point
+            (an extrapolation so far out that the model overflows).
         """
         theta, temp = np.broadcast_arrays(np.asarray(theta_deg, dtype=float),
                                           np.asarray(temperature_K, dtype=float))
@@ -77,10 +78,20 @@ class StiffnessSurrogate(ABC):
                                        "to evaluate anyway.")
             warnings.warn(f"extrapolating surrogate {self.ref!r}: {outside} is outside "
                           f"{self._domain_text()}", UserWarning, stacklevel=2)
-        K, gamma = self._evaluate(theta.astype(float), temp.astype(float))
-        return StiffnessValues(theta_deg=theta, temperature_K=temp,
-                               K_N_per_m=np.asarray(K, dtype=float),
-                               Gamma_N_per_m3=np.asarray(gamma, dtype=float))
+        with np.errstate(over="ignore", invalid="ignore"):
+            K, gamma = self._evaluate(theta.astype(float), temp.astype(float))
+        K, gamma = np.asarray(K, dtype=float), np.asarray(gamma, dtype=float)
+        for output, values in (("K_N_per_m", K), ("Gamma_N_per_m3", gamma)):
+            bad = ~np.isfinite(values)
+            if np.any(bad):
+                index = np.unravel_index(int(np.argmax(bad)), bad.shape) if bad.ndim else ()
+                point = (f"theta_deg={float(np.broadcast_to(theta, bad.shape)[index])!r}, "
+                         f"temperature_K={float(np.broadcast_to(temp, bad.shape)[index])!r}")
+                raise OutOfDomainError(f"surrogate {self.ref!r} gives a non-finite {output}="
+                                       f"{float(values[index])!r} at {point} (overflow far outside "
+                                       f"{self._domain_text()}); evaluate at points where the result "
+                                       "is a finite number, e.g. within the validity domain.")
+        return StiffnessValues(theta_deg=theta, temperature_K=temp, K_N_per_m=K, Gamma_N_per_m3=gamma)
 
     @abstractmethod
     def _evaluate(self, theta_deg: NDArray[np.float64],

@@ -95,6 +95,16 @@ class SurrogateService:
             logger.exception("internal error answering %s %s", method, target)
             return 500, _error(500, "internal_error", "internal server error (logged)")
 
+    def respond(self, method: str, target: str) -> tuple[int, bytes]:
+        """:meth:`answer` serialised as the JSON response body. Any failure, including a payload
+        that cannot be serialised (e.g. a non-finite number), answers a JSON 500, never no answer."""
+        try:
+            status, payload = self.answer(method, target)
+            return status, _encode(payload)
+        except Exception:  # noqa: BLE001 - a server must answer JSON even on a bug; logged with traceback
+            logger.exception("internal error serialising the answer to %s %s", method, target)
+            return 500, _encode(_error(500, "internal_error", "internal server error (logged)"))
+
     def _route(self, target: str) -> dict[str, Any]:
         parts = urlsplit(target)
         segments = [unquote(s) for s in parts.path.split("/")[1:]]
@@ -165,6 +175,10 @@ def _error(status: int, kind: str, message: str) -> dict[str, Any]:
     return {"error": {"status": status, "type": kind, "message": message}}
 
 
+def _encode(payload: dict[str, Any]) -> bytes:
+    return (json.dumps(payload, allow_nan=False) + "\n").encode("utf-8")
+
+
 class _Handler(BaseHTTPRequestHandler):
     server_version = "gyrobeam-surrogate"
     protocol_version = "HTTP/1.1"
@@ -174,8 +188,7 @@ class _Handler(BaseHTTPRequestHandler):
     service: SurrogateService  # set on the subclass made by make_server
 
     def _respond(self, send_body: bool) -> None:
-        status, payload = self.service.answer(self.command, self.path)
-        body = (json.dumps(payload, allow_nan=False) + "\n").encode("utf-8")
+        status, body = self.service.respond(self.command, self.path)
         self.send_response(status)
         self.send_header("Content-Type", "application/json")
         self.send_header("Content-Length", str(len(body)))

@@ -103,6 +103,8 @@ BAD_REQUESTS = [
     ("GET", EVAL + "?theta_deg=0&temperature_K=300&extrapolate=maybe", 400),
     ("GET", EVAL + "?theta_deg=5&temperature_K=300", 422), ("GET", EVAL + "?theta_deg=0&temperature_K=-4", 400),
     ("GET", EVAL + "?theta_deg=0&temperature_K=400", 422),
+    ("GET", EVAL + "?theta_deg=1e200&temperature_K=300&extrapolate=true", 422),
+    ("GET", "/surrogates/zhang2022/1/eval?theta_deg=1e200&temperature_K=300&extrapolate=true", 422),
     ("GET", "/surrogates/nope/1/eval?theta_deg=0&temperature_K=300", 404),
     ("GET", "/surrogates/quick/9/eval?theta_deg=0&temperature_K=300", 404),
     ("GET", "/surrogates/quick/0", 400), ("GET", "/surrogates/quick/abc", 400), ("GET", "/surrogates/zhang2022/2", 404),
@@ -157,3 +159,23 @@ def test_fifty_concurrent_requests_are_all_correct(server, fitted_store):
     for (theta, temp), (status, body) in zip(points, answers):
         assert status == 200
         assert body == eval_payload(model, theta, temp)
+
+
+def test_an_answer_that_cannot_be_serialised_is_a_json_500_not_a_dropped_connection(fitted_store, monkeypatch):
+    import threading
+
+    from surrogate.service import SurrogateService, make_server
+    from surrogate.store import SurrogateStore
+
+    monkeypatch.setattr(SurrogateService, "answer", lambda self, method, target: (200, {"K": float("inf")}))
+    httpd = make_server(SurrogateStore(fitted_store))
+    thread = threading.Thread(target=httpd.serve_forever, daemon=True)
+    thread.start()
+    try:
+        status, body = _raw(httpd.server_address[:2], "GET", "/health")
+    finally:
+        httpd.shutdown()
+        httpd.server_close()
+    assert status == 500
+    assert json.loads(body) == {"error": {"status": 500, "type": "internal_error",
+                                          "message": "internal server error (logged)"}}

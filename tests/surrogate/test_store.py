@@ -141,3 +141,17 @@ def test_domain_is_enforced_unless_extrapolation_is_asked_for(quick_campaign, st
     assert np.isfinite(values.K_N_per_m)
     with pytest.raises(ValueError, match="must be finite"):
         model.evaluate(np.nan, 300.0)
+
+
+@pytest.mark.parametrize("ref", ["fem@1", "zhang2022@1"])
+def test_an_extrapolation_that_overflows_is_out_of_domain_naming_the_point(quick_campaign, store_dir, ref):
+    _save(store_dir, quick_campaign)
+    model = surrogate.load(ref, store=store_dir)
+    with pytest.warns(UserWarning, match="extrapolating"):
+        with pytest.raises(OutOfDomainError, match=r"non-finite K_N_per_m=-?inf at theta_deg=1e\+200, "
+                                                   r"temperature_K=300.0"):
+            model.evaluate([0.0, 1e200], 300.0, extrapolate=True)
+    with pytest.warns(UserWarning, match="extrapolating"):
+        with pytest.raises(OutOfDomainError, match=r"non-finite K_N_per_m=-?inf at theta_deg=-1e\+200, "
+                                                   r"temperature_K=310.0"):
+            model.evaluate([[0.0, 1.0], [2.0, -1e200]], [300.0, 310.0], extrapolate=True)
