@@ -13,9 +13,10 @@ import argparse
 import importlib
 import json
 import logging
+import math
 import sys
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -62,9 +63,32 @@ def build_model_from_args(args: argparse.Namespace) -> GyroscopeModel:
                           stiffness_theta_deg=args.freeze_stiffness_at, extrapolate=args.extrapolate)
 
 
+def json_ready(obj: Any) -> Any:
+    """`obj` with numpy arrays and scalars as plain lists and numbers and every non-finite float
+    (NaN, ±inf) as None, for documents where a missing value is expected (e.g. report ``values.json``)."""
+    if isinstance(obj, dict):
+        return {k: json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_ready(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_ready(obj.tolist())
+    if isinstance(obj, (np.bool_, np.integer)):
+        return obj.item()
+    if isinstance(obj, (float, np.floating)):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    return obj
+
+
+def dumps_json(data: Any, *, indent: int = 2, default: Callable[[Any], Any] | None = None) -> str:
+    """Strict JSON text (``allow_nan=False``): a NaN or infinity is a ValueError, never the invalid
+    token ``NaN``. Every JSON the dynamics CLIs print or write goes through here."""
+    return json.dumps(data, indent=indent, allow_nan=False, default=default)
+
+
 def _print(data: dict[str, Any], as_json: bool) -> None:
     if as_json:
-        print(json.dumps(data, indent=2, allow_nan=False))
+        print(dumps_json(data))
     else:
         for key, value in data.items():
             print(f"{key}: {value}")
@@ -106,7 +130,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
                     args.plot)
         data["plot"] = str(args.plot)
     if args.json:
-        print(json.dumps(data, indent=2, allow_nan=False))
+        _print(data, True)
     else:
         print(f"{'Omega':>10} {'A_d_m':>12} {'A_s_m':>12}")
         for om, ad, as_ in zip(sweep.Omega, sweep.A_d_m, sweep.A_s_m):

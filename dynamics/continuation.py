@@ -604,9 +604,7 @@ def _multistart(flow: SlowFlow, prob: _ResponseProblem, branches: list[ResponseB
 # ---------------------------------------------------------------------------------------------------
 
 def _cmd_response(args: Any) -> int:
-    import json
-
-    from dynamics._cli import build_model_from_args
+    from dynamics._cli import _print, build_model_from_args
 
     model = build_model_from_args(args)
     try:
@@ -631,7 +629,7 @@ def _cmd_response(args: Any) -> int:
                                                       f"θ={args.theta:g}°"), args.plot)
         data["plot"] = str(args.plot)
     if args.json:
-        print(json.dumps(data, indent=2, allow_nan=False))
+        _print(data, True)
     else:
         print(f"pull-in amplitude: {data['pull_in_amplitude_m'] * 1e6:.3f} um; {resp.message}")
         for k, b in enumerate(resp.branches):

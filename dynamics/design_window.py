@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import logging
 import math
 from dataclasses import dataclass, field
@@ -32,6 +31,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dynamics._cli import _print
 from dynamics.errors import NoBarrierError, ParameterError
 from dynamics.model import GyroscopeModel, GyroscopeParameters
 from dynamics.performance import DEFAULT_RATES_RAD_PER_S, sense_at_drive_state, sensitivity, slowflow_sweep
@@ -408,7 +408,7 @@ def _cmd_design_window(args: argparse.Namespace) -> int:
 
         data["plot"] = str(save_png(design_window_plot(win, chk), args.plot))
     if args.json:
-        print(json.dumps(data, indent=1))
+        _print(data, True)
     else:
         print(f"feasible grid points: {int(win.feasible.sum())}/{win.feasible.size} "
               f"(nominal chip alone: {int(win.nominal_feasible.sum())})")

@@ -19,7 +19,6 @@ max(S ω_z) (eq. 34). Amplitudes are first-harmonic amplitudes in metres (A·x0)
 from __future__ import annotations
 
 import argparse
-import json
 import logging
 import math
 from dataclasses import dataclass, field
@@ -29,13 +28,14 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
+from dynamics._cli import _print
 from dynamics.errors import NoBarrierError, ParameterError
 from dynamics.model import PAPER_FORCE_FACTOR, GyroscopeModel, GyroscopeParameters, NondimParams
 from dynamics.pullin import pull_in_point
 from dynamics.slowflow import FORCE_MODELS, SlowFlow
 
 __all__ = ["QuasiStaticSweep", "SensitivityResult", "slowflow_sweep", "sensitivity", "fit_sensitivity",
-           "coriolis_gain_per_rate", "sense_at_drive_state", "add_subcommands", "DEFAULT_RATES_RAD_PER_S", "DEFAULT_OMEGA_STEP"]
+           "coriolis_gain_per_rate", "check_drive_amplitude", "sense_at_drive_state", "add_subcommands", "DEFAULT_RATES_RAD_PER_S", "DEFAULT_OMEGA_STEP"]
 
 log = logging.getLogger(__name__)
 Array = NDArray[np.float64]
@@ -269,7 +269,20 @@ def fit_sensitivity(omega_z_rad_per_s: ArrayLike, A_s_m: ArrayLike) -> tuple[flo
         raise ParameterError("sensitivity fit needs finite amplitudes and at least one rate != 0.")
     S = float(np.sum(a * w) / den)
     line = S * w
-    return S, float(np.max(np.abs(a - line)) / np.max(np.abs(line)))
+    scale = float(np.max(np.abs(line)))
+    if not (math.isfinite(scale) and scale > 0):
+        raise ParameterError(f"sensitivity fit needs a nonzero fitted output max|S*omega_z| > 0 to define "
+                             f"the nonlinearity (eq. 34); got S={S!r} (zero sense amplitude at every rate).")
+    return S, float(np.max(np.abs(a - line)) / scale)
+
+
+def check_drive_amplitude(model: GyroscopeModel, what: str = "sensitivity") -> None:
+    """Refuse V_A <= 0: without an AC drive the drive mass is static, there is no Coriolis force and so
+    no sense output (S = 0 and the nonlinearity δ_NL of eq. 34 is 0/0)."""
+    if not model.va_V > 0:
+        raise ParameterError(f"The {what} analysis needs an AC drive amplitude va_V > 0 (--va); got "
+                             f"va_V={model.va_V!r}. With no AC drive the drive mode does not oscillate, so "
+                             "there is no Coriolis force and no sense output to measure.")
 
 
 def coriolis_gain_per_rate(model: GyroscopeModel) -> float:
@@ -346,7 +359,13 @@ def sensitivity(model: GyroscopeModel, *, Omega: float = 1.0,
         The drive reaches Ω by a quasi-static sweep from Ω − sweep_span (up) or Ω + sweep_span (down).
     omega_step : float
         Station spacing of that sweep in Ω.
+
+    Raises
+    ------
+    ParameterError
+        For va_V <= 0 (no AC drive: no Coriolis output), a bad Ω, Ω step or rate grid.
     """
+    check_drive_amplitude(model)
     if not (math.isfinite(Omega) and Omega > 0):
         raise ParameterError(f"Omega must be finite and > 0; got {Omega!r}.")
     if not (0 < omega_step <= 0.05):
@@ -379,7 +398,9 @@ def sense_at_drive_state(model: GyroscopeModel, drive_state: ArrayLike, *, Omega
     """Sense response versus rate for a given drive steady state (p1, q1[, …]) at Ω; S and δ_NL.
 
     The sense pair is continued in ω_z from ω_z = 0 (A2 = 0 exactly) through the rate grid.
+    Raises ParameterError for va_V <= 0 (see :func:`check_drive_amplitude`).
     """
+    check_drive_amplitude(model)
     rates = _check_rates(omega_z_rad_per_s)
     p = model.nondim.replace(G=0.0)
     z = np.zeros(4)
@@ -459,7 +480,7 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
     res = sensitivity(model, Omega=args.omega, omega_z_rad_per_s=np.linspace(0, args.rate_max, args.rate_points),
                       direction=args.direction, force_model=args.force_model)
     if args.json:
-        print(json.dumps(res.to_dict(), indent=1))
+        _print(res.to_dict(), True)
     elif res.success:
         print(f"S = {res.S_m_per_rad_s:.6e} m/(rad/s)  delta_NL = {res.nonlinearity:.4%}  "
               f"A_d = {res.A_d_m * 1e6:.3f} um  (theta={res.theta_deg:g} deg, T={res.temperature_K:g} K, "

@@ -36,7 +36,6 @@ default: :data:`dynamics.model.PAPER_FORCE_FACTOR` (= 2) is the default of
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from typing import Any
 
@@ -149,7 +148,7 @@ def classify_region(params: Any, *, omega_range: tuple[float, float] = DEFAULT_W
 # ---------------------------------------------------------------------------------------------------
 
 def _cmd_region(args: Any) -> int:
-    from dynamics._cli import build_model_from_args
+    from dynamics._cli import _print, build_model_from_args
 
     model = build_model_from_args(args)
     try:
@@ -161,7 +160,7 @@ def _cmd_region(args: Any) -> int:
     data.update(vd_V=model.vd_V, va_V=model.va_V, theta_deg=model.theta_deg,
                 force_factor=model.params.force_factor)
     if args.json:
-        print(json.dumps(data, indent=2, allow_nan=False))
+        _print(data, True)
     else:
         print(f"region {res.region}: {res.meaning}")
         print(f"drive folds at Omega = {', '.join(f'{w:.5f}' for w in res.fold_Omega) or 'none'}; "

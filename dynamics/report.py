@@ -27,6 +27,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from dynamics._cli import _print, dumps_json, json_ready
 from dynamics.claims import evaluate_claims, write_claims
 from dynamics.errors import DynamicsError, ParameterError
 from dynamics.model import PAPER_FORCE_FACTOR, GyroscopeModel, GyroscopeParameters
@@ -482,7 +483,7 @@ def _design_window_fig(st: Study) -> list[Path]:
     chk = spot_check(win, st.stiffness, n_inside=2 if st.fast else 4, n_outside=1 if st.fast else 3,
                      params=st.params)
     st.values["design_window"] = {**win.to_dict(), "spot_check": chk.to_dict()}
-    (st.out_dir / "design_window.json").write_text(json.dumps(st.values["design_window"], indent=1))
+    (st.out_dir / "design_window.json").write_text(dumps_json(st.values["design_window"], indent=1))
     return [save_png(design_window_plot(win, chk), st.out_dir / "design_window.png")]
 
 
@@ -587,9 +588,9 @@ def build_report(out_dir: str | Path, *, surrogate_ref: str = "zhang2022", store
     pj, pm = write_claims(claims, out, header)
     doc = {"schema": "gyrobeam/report-figures", "schema_version": 1, **header, "computations": comp_status,
            "figures": fig_status, "seconds": round(time.perf_counter() - t_start, 1)}
-    (out / "figures.json").write_text(json.dumps(doc, indent=1))
+    (out / "figures.json").write_text(dumps_json(doc, indent=1))
     clean = {k: v for k, v in st.values.items() if not k.startswith("_")}
-    (out / "values.json").write_text(json.dumps(clean, indent=1, default=_jsonable))
+    (out / "values.json").write_text(dumps_json(json_ready(clean), indent=1, default=_jsonable))
     result = {"figures": fig_status, "claims_json": str(pj), "claims_md": str(pm),
               "summary": json.loads(pj.read_text())["summary"]}
     refs = [r for r in compare if r]
@@ -671,7 +672,7 @@ def _write_comparison(table: dict[str, dict[str, Any]], out: Path) -> dict[str, 
     keys = [k for k in table[refs[0]] if k != "surrogate"]
     doc = {"schema": "gyrobeam/surrogate-comparison", "schema_version": 1, "surrogates": refs, "rows": table}
     pj = out / "comparison.json"
-    pj.write_text(json.dumps(doc, indent=1, allow_nan=False))
+    pj.write_text(dumps_json(doc, indent=1))
 
     def cell(v: Any) -> str:
         return f"{v:.5g}" if isinstance(v, float) else str(v)
@@ -709,7 +710,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     res = build_report(args.out, surrogate_ref=args.surrogate, store=args.store, fast=args.fast,
                        force_factor=args.force_factor, only=args.only, compare=compare)
     if args.json:
-        print(json.dumps(res, indent=1))
+        _print(res, True)
     else:
         for fid, s in res["figures"].items():
             print(f"{fid}: {s['status']}" + (f" ({s.get('reason')})" if s["status"] != "ok" else

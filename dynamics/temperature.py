@@ -12,7 +12,6 @@ module's result is that reading's deciding test).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -20,9 +19,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dynamics._cli import _print
 from dynamics.errors import ParameterError
 from dynamics.model import GyroscopeModel
-from dynamics.performance import (DEFAULT_RATES_RAD_PER_S, add_model_arguments, coriolis_gain_per_rate,
+from dynamics.performance import (DEFAULT_RATES_RAD_PER_S, add_model_arguments, check_drive_amplitude,
+                                  coriolis_gain_per_rate,
                                   model_from_args, sensitivity, slowflow_sweep)
 
 __all__ = ["TemperatureStability", "temperature_stability", "sense_peak_frequency_Hz",
@@ -118,10 +119,11 @@ def temperature_stability(model: GyroscopeModel, temperatures_K: ArrayLike = DEF
     Raises
     ------
     ParameterError
-        For non-finite or non-positive temperatures.
+        For va_V <= 0 (no AC drive: no Coriolis output) or non-finite or non-positive temperatures.
     surrogate.OutOfDomainError
         If a temperature is outside the stiffness surrogate's domain.
     """
+    check_drive_amplitude(model, "temperature-stability")
     T = np.asarray(temperatures_K, dtype=float).ravel()
     if T.size == 0 or not np.all(np.isfinite(T) & (T > 0)):
         raise ParameterError(f"temperatures_K must be finite values > 0 K; got {temperatures_K!r}.")
@@ -169,7 +171,7 @@ def _cmd_temperature(args: argparse.Namespace) -> int:
     model = model_from_args(args, temperature_K=300.0)
     res = temperature_stability(model, temps, force_model=args.force_model, peak=args.peak)
     if args.json:
-        print(json.dumps(res.to_dict(), indent=1))
+        _print(res.to_dict(), True)
     else:
         fmt = lambda v: "n/a" if v is None else f"{100 * v:+.2f} %"   # noqa: E731
         print(f"kappa = {'n/a' if res.kappa is None else f'{res.kappa:.4f}'}  output change at 240 K "

@@ -23,7 +23,6 @@ the initial guess. The drive does not depend on the sense, so G is the drive pai
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 from dataclasses import dataclass
@@ -362,6 +361,7 @@ def transition_sets(model: Any, *, vd_range_V: tuple[float, float] = (2.0, 60.0)
 def _cmd_transition_sets(args: Any) -> int:
     import surrogate
 
+    from dynamics._cli import _print
     from dynamics.model import GyroscopeModel, GyroscopeParameters
 
     model = GyroscopeModel(GyroscopeParameters(force_factor=args.force_factor),
@@ -381,7 +381,7 @@ def _cmd_transition_sets(args: Any) -> int:
                                          points=pts), args.plot)
         data["plot"] = str(args.plot)
     if args.json:
-        print(json.dumps(data, indent=2, allow_nan=False))
+        _print(data, True)
     else:
         print(sets.message)
         for c in sets.curves:

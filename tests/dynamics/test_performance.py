@@ -169,7 +169,33 @@ def test_sweep_hysteresis_and_pull_in_match_the_reference_notes():
 def test_pulled_in_working_point_reports_no_sensitivity():
     r = sensitivity(GyroscopeModel(vd_V=40.0, va_V=40.0), Omega=1.06, sweep_span=0.12)
     assert not r.success and r.S_m_per_rad_s is None and "pulled in" in r.message
-    assert json.loads(json.dumps(r.to_dict()))["S_m_per_rad_s"] is None
+    assert json.loads(json.dumps(r.to_dict(), allow_nan=False))["S_m_per_rad_s"] is None
+
+
+def test_no_ac_drive_is_refused_not_a_nan_nonlinearity():
+    """V_A = 0: no drive motion, no Coriolis output; δ_NL would be 0/0 (was NaN with success True)."""
+    with pytest.raises(ParameterError, match=r"va_V > 0.*got va_V=0\.0.*no Coriolis"):
+        sensitivity(GyroscopeModel(vd_V=20.0, va_V=0.0))
+    with pytest.raises(ParameterError, match="nonlinearity"):
+        fit_sensitivity([0.0, 1.0, 2.0], [0.0, 0.0, 0.0])
+
+
+def test_cli_sensitivity_va_zero_is_one_line_error_not_invalid_json(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["sensitivity", "--vd", "20", "--va", "0", "--json"])
+    assert exc.value.code == 1
+    out, err = capsys.readouterr()
+    assert out == "" and "va_V > 0" in err and "Coriolis" in err and "Traceback" not in err
+
+
+def test_cli_json_is_strict():
+    """Every JSON the CLIs emit goes through one strict encoder: NaN is an error, never the token NaN."""
+    from dynamics._cli import dumps_json, json_ready
+
+    with pytest.raises(ValueError):
+        dumps_json({"x": float("nan")})
+    assert json.loads(dumps_json(json_ready({"x": np.array([1.0, np.nan]), "y": np.float64(np.inf)}))) == \
+        {"x": [1.0, None], "y": None}
 
 
 def test_cli_sensitivity_json(capsys):

@@ -138,6 +138,19 @@ def test_cli_temperature_stability_json(capsys):
     assert data["kappa"] > 0
 
 
+def test_no_ac_drive_is_refused(capsys):
+    """V_A = 0 gave kappa NaN (invalid JSON); now a one-line error naming va_V and the reason."""
+    from dynamics.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="va_V > 0"):
+        temperature_stability(GyroscopeModel(vd_V=20.0, va_V=0.0), T3)
+    with pytest.raises(SystemExit) as exc:
+        main(["temperature-stability", "--vd", "20", "--va", "0", "--t-step", "60", "--json"])
+    assert exc.value.code == 1
+    out, err = capsys.readouterr()
+    assert out == "" and "va_V=0.0" in err and "Coriolis" in err and "Traceback" not in err
+
+
 def test_out_of_domain_temperature_is_a_clear_error(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["temperature-stability", "--vd", "30", "--va", "10", "--t-min", "200"])
