@@ -199,9 +199,11 @@ class GyroscopeModel:
         Measured angular rate in rad/s.
     stiffness_theta_deg : float, optional
         Evaluate K and Γ at this angle instead of `theta_deg` (e.g. 0 to freeze the stiffness and
-        isolate the electrostatic inclination effect, paper Sec. 2.4). Default: `theta_deg`.
+        isolate the electrostatic inclination effect, paper Sec. 2.4). Default: `theta_deg`. Giving it
+        (even equal to `theta_deg`) freezes the stiffness: ``stiffness_frozen`` is True and
+        :meth:`with_operating_point` keeps this angle when θ changes.
     extrapolate : bool
-        Passed to the surrogate.
+        Passed to the surrogate; kept by :meth:`with_operating_point`.
 
     Raises
     ------
@@ -219,6 +221,8 @@ class GyroscopeModel:
     va_V: float
     omega_z_rad_per_s: float
     stiffness_theta_deg: float
+    stiffness_frozen: bool
+    extrapolate: bool
     stiffness_ref: str
     M_kg: float
     K_N_per_m: float
@@ -277,6 +281,7 @@ class GyroscopeModel:
         for name, value in dict(
                 params=prm, theta_deg=theta, temperature_K=temp, vd_V=vd, va_V=va,
                 omega_z_rad_per_s=wz, stiffness_theta_deg=th_k,
+                stiffness_frozen=stiffness_theta_deg is not None, extrapolate=bool(extrapolate),
                 stiffness_ref=str(getattr(provider, "ref", type(provider).__name__)), M_kg=M,
                 K_N_per_m=K, Gamma_N_per_m3=Gamma, omega_x_rad_per_s=omega_x,
                 f_x_Hz=omega_x / (2.0 * math.pi),
@@ -286,18 +291,21 @@ class GyroscopeModel:
 
     def with_operating_point(self, **changes: Any) -> "GyroscopeModel":
         """A new model with some of theta_deg, temperature_K, vd_V, va_V, omega_z_rad_per_s,
-        stiffness_theta_deg changed (same parameters and stiffness provider)."""
+        stiffness_theta_deg, extrapolate changed (same parameters and stiffness provider).
+
+        A frozen stiffness (``stiffness_frozen``) stays frozen at its angle unless
+        ``stiffness_theta_deg`` is given (``None`` unfreezes it: K, Γ follow θ again); ``extrapolate``
+        is kept unless given."""
         allowed = {"theta_deg", "temperature_K", "vd_V", "va_V", "omega_z_rad_per_s", "stiffness_theta_deg",
                    "extrapolate"}
         unknown = sorted(set(changes) - allowed)
         if unknown:
             raise ParameterError(f"Unknown operating-point key(s) {unknown}; allowed: {sorted(allowed)}.")
         args: dict[str, Any] = dict(theta_deg=self.theta_deg, temperature_K=self.temperature_K,
-                                    vd_V=self.vd_V, va_V=self.va_V, omega_z_rad_per_s=self.omega_z_rad_per_s)
-        frozen = self.stiffness_theta_deg != self.theta_deg
+                                    vd_V=self.vd_V, va_V=self.va_V, omega_z_rad_per_s=self.omega_z_rad_per_s,
+                                    stiffness_theta_deg=self.stiffness_theta_deg if self.stiffness_frozen else None,
+                                    extrapolate=self.extrapolate)
         args.update(changes)
-        if "stiffness_theta_deg" not in changes and frozen:
-            args["stiffness_theta_deg"] = self.stiffness_theta_deg
         return GyroscopeModel(self.params, self.stiffness, **args)
 
     def to_dict(self) -> dict[str, Any]:
@@ -306,6 +314,7 @@ class GyroscopeModel:
             "params": self.params.to_dict(), "theta_deg": self.theta_deg,
             "temperature_K": self.temperature_K, "vd_V": self.vd_V, "va_V": self.va_V,
             "omega_z_rad_per_s": self.omega_z_rad_per_s, "stiffness_theta_deg": self.stiffness_theta_deg,
+            "stiffness_frozen": self.stiffness_frozen, "extrapolate": self.extrapolate,
             "stiffness_ref": self.stiffness_ref, "M_kg": self.M_kg, "K_N_per_m": self.K_N_per_m,
             "Gamma_N_per_m3": self.Gamma_N_per_m3, "omega_x_rad_per_s": self.omega_x_rad_per_s,
             "f_x_Hz": self.f_x_Hz, "damping_N_s_per_m": self.damping_N_s_per_m,

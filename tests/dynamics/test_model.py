@@ -44,6 +44,30 @@ def test_frozen_stiffness_keeps_k_but_changes_electrostatics():
     assert m.with_operating_point(vd_V=10.0).stiffness_theta_deg == 0.0
 
 
+def test_stiffness_frozen_at_its_own_angle_stays_frozen_after_a_theta_change():
+    """Frozen-ness is stored, not inferred from stiffness_theta_deg != theta_deg (K was 256.06 -> 446.72)."""
+    m = GyroscopeModel(theta_deg=1.0, stiffness_theta_deg=1.0)
+    assert m.stiffness_frozen and not GyroscopeModel(theta_deg=1.0).stiffness_frozen
+    moved = m.with_operating_point(theta_deg=-1.0)
+    assert moved.stiffness_frozen and moved.stiffness_theta_deg == 1.0
+    assert moved.K_N_per_m == pytest.approx(m.K_N_per_m, rel=1e-14)
+    free = m.with_operating_point(theta_deg=-1.0, stiffness_theta_deg=None)
+    assert not free.stiffness_frozen and free.K_N_per_m == pytest.approx(GyroscopeModel(theta_deg=-1.0).K_N_per_m)
+    assert not GyroscopeModel(theta_deg=1.0).with_operating_point(theta_deg=-1.0).stiffness_frozen
+
+
+def test_with_operating_point_keeps_extrapolate():
+    import surrogate
+
+    with pytest.warns(UserWarning):
+        m = GyroscopeModel(theta_deg=2.5, extrapolate=True)
+    assert m.extrapolate and m.to_dict()["extrapolate"] is True
+    with pytest.warns(UserWarning):
+        assert m.with_operating_point(temperature_K=240.0).extrapolate
+    with pytest.raises(surrogate.OutOfDomainError):
+        m.with_operating_point(temperature_K=240.0, extrapolate=False)
+
+
 def test_force_factor_scales_E_only():
     literal = GyroscopeModel(GyroscopeParameters(force_factor=1.0)).nondim   # literal N = 200
     doubled = GyroscopeModel().nondim                                        # default: 2N gaps per side

@@ -151,6 +151,14 @@ def test_no_ac_drive_is_refused(capsys):
     assert out == "" and "va_V=0.0" in err and "Coriolis" in err and "Traceback" not in err
 
 
+def test_extrapolating_model_is_analysed_out_of_domain():
+    """temperature_stability rebuilds the model per T; the extrapolate flag must survive that."""
+    with pytest.warns(UserWarning):
+        r = temperature_stability(GyroscopeModel(theta_deg=2.5, extrapolate=True), (240.0, 300.0),
+                                  omega_z_rad_per_s=[0.0, 25.0, 50.0])
+    assert r.success and r.kappa is not None and r.kappa > 0
+
+
 def test_out_of_domain_temperature_is_a_clear_error(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["temperature-stability", "--vd", "30", "--va", "10", "--t-min", "200"])
