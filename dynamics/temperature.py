@@ -163,11 +163,29 @@ def temperature_stability(model: GyroscopeModel, temperatures_K: ArrayLike = DEF
         force_model=force_model, success=ok, message="ok" if ok else "; ".join(messages))
 
 
+#: Most temperatures one ``temperature-stability`` run evaluates (one sensitivity solve each).
+_MAX_TEMPERATURES = 1001
+
+
+def _cli_temperatures(t_min: float, t_max: float, t_step: float) -> Array:
+    """The grid t_min, t_min + t_step, … <= t_max of the CLI, validated before it is built."""
+    for flag, v in (("--t-min", t_min), ("--t-max", t_max), ("--t-step", t_step)):
+        if not math.isfinite(v):
+            raise ParameterError(f"{flag} must be a finite number; got {v!r}.")
+    if not t_step > 0:
+        raise ParameterError(f"--t-step must be > 0 K; got {t_step!r}.")
+    if not t_min <= t_max:
+        raise ParameterError(f"--t-min must be <= --t-max (a non-empty temperature range); got --t-min "
+                             f"{t_min!r} > --t-max {t_max!r}.")
+    n = int(math.floor((t_max - t_min) / t_step + 0.5)) + 1
+    if n > _MAX_TEMPERATURES:
+        raise ParameterError(f"--t-step {t_step!r} gives {n} temperatures in [{t_min!r}, {t_max!r}]; at most "
+                             f"{_MAX_TEMPERATURES} are allowed. Use a larger --t-step.")
+    return np.arange(t_min, t_max + 0.5 * t_step, t_step)
+
+
 def _cmd_temperature(args: argparse.Namespace) -> int:
-    temps = np.arange(args.t_min, args.t_max + 0.5 * args.t_step, args.t_step)
-    if not (args.t_step > 0 and args.t_min < args.t_max):
-        raise ParameterError(f"need --t-min < --t-max and --t-step > 0; got {args.t_min!r}, {args.t_max!r}, "
-                             f"{args.t_step!r}.")
+    temps = _cli_temperatures(args.t_min, args.t_max, args.t_step)
     model = model_from_args(args, temperature_K=300.0)
     res = temperature_stability(model, temps, force_model=args.force_model, peak=args.peak)
     if args.json:

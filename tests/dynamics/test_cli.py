@@ -52,6 +52,13 @@ def test_sweep_json_and_plot(capsys, tmp_path):
     (["sweep", "--vd", "30", "--va", "10", "--omega-from", "0.9", "--omega-to", "1.1", "--points", "1"],
      "--points must be >= 2"),
     (["pull-in", "--vd", "30", "--surrogate", "nope"], "nope"),
+    (["temperature-stability", "--vd", "20", "--va", "10", "--t-step", "0"], "--t-step must be > 0"),
+    (["temperature-stability", "--vd", "20", "--va", "10", "--t-step", "-10"], "--t-step must be > 0"),
+    (["temperature-stability", "--vd", "20", "--va", "10", "--t-step", "nan"], "--t-step must be a finite"),
+    (["temperature-stability", "--vd", "20", "--va", "10", "--t-max", "inf"], "--t-max must be a finite"),
+    (["temperature-stability", "--vd", "20", "--va", "10", "--t-min", "360", "--t-max", "240"],
+     "--t-min must be <= --t-max"),
+    (["temperature-stability", "--vd", "20", "--va", "10", "--t-step", "1e-9"], "at most 1001"),
 ])
 def test_bad_input_is_one_line_exit_1(argv, match, capsys):
     with pytest.raises(SystemExit) as exc:
