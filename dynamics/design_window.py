@@ -7,7 +7,8 @@ a downward sweep of the drive over the Ω window reaches the pull-in amplitude X
 operational meaning of regions C and D (C pulls in after a jump, D on both sweeps), evaluated with the
 slow-flow sweeps of :mod:`dynamics.performance` (the drive pair only; it does not depend on ω_z).
 The averaging engineer's region classifier (:mod:`dynamics.regions`, transition sets B, H, DL) is the
-independent cross-check used by :func:`spot_check` when it is importable.
+independent cross-check: :func:`design_window` and :func:`spot_check` classify with it by default
+(``classifier="auto"`` or ``"regions"``); the sweep criterion only with ``classifier="sweep"``.
 
 Each chip works at its own 300 K natural frequency, so at T its drive frequency is
 Ω = √(K(θ, 300 K)/K(θ, T)) (as in :mod:`dynamics.temperature`). The window's objective is the
@@ -21,7 +22,6 @@ test with random interior points and fresh random chips).
 from __future__ import annotations
 
 import argparse
-import importlib
 import logging
 import math
 from dataclasses import dataclass, field
@@ -36,6 +36,7 @@ from dynamics.errors import NoBarrierError, ParameterError
 from dynamics.model import GyroscopeModel, GyroscopeParameters
 from dynamics.performance import DEFAULT_RATES_RAD_PER_S, sense_at_drive_state, sensitivity, slowflow_sweep
 from dynamics.pullin import pull_in_point
+from dynamics.regions import classify_region
 
 __all__ = ["ChipClass", "classify_chip", "DesignWindow", "design_window", "SpotCheck", "spot_check",
            "region_classifier", "add_subcommands", "DEFAULT_OMEGA_RANGE"]
@@ -183,7 +184,7 @@ def design_window(stiffness: Any = "zhang2022", *, theta_nominal_deg: float = 0.
         Grid of DC bias and AC amplitude [V] (> 0).
     classifier : {"auto", "regions", "sweep"}
         Region classifier: the averaging engineer's :func:`dynamics.regions.classify_region`
-        (topology of the continued drive response; "auto" uses it when importable) or this module's
+        (topology of the continued drive response; "auto" is an alias of "regions") or this module's
         :func:`classify_chip` (pull-in on quasi-static up/down sweeps).
     progress : callable, optional
         ``progress(done, total)`` after each grid point.
@@ -297,21 +298,15 @@ def region_classifier(name: str = "auto", omega_range: tuple[float, float] | Non
                       ) -> tuple[Callable[[GyroscopeModel], str], str]:
     """A function model -> region letter, and its label.
 
-    "regions": :func:`dynamics.regions.classify_region` (continued drive response, window
-    ``dynamics.regions.DEFAULT_WINDOW``); "sweep": :func:`classify_chip` over `omega_range`;
-    "auto": "regions" when that module imports, else "sweep".
+    "regions" (and "auto", its alias): :func:`dynamics.regions.classify_region` (continued drive
+    response, window ``dynamics.regions.DEFAULT_WINDOW``); "sweep": :func:`classify_chip` over
+    `omega_range`, only when asked for by name (never a silent fallback).
     """
     if name not in ("auto", "regions", "sweep"):
         raise ParameterError(f"classifier must be 'auto', 'regions' or 'sweep'; got {name!r}.")
     if name in ("auto", "regions"):
-        try:
-            mod = importlib.import_module("dynamics.regions")
-            fn = mod.classify_region
-        except Exception as err:     # absent or mid-edit: fall back to the sweep criterion
-            if name == "regions":
-                raise ParameterError(f"dynamics.regions.classify_region is unavailable ({err}).") from None
-        else:
-            return (lambda m: str(fn(m.nondim).region)), "dynamics.regions.classify_region (continued drive response)"
+        return ((lambda m: str(classify_region(m.nondim).region)),
+                "dynamics.regions.classify_region (continued drive response)")
     rng = DEFAULT_OMEGA_RANGE if omega_range is None else omega_range
     return ((lambda m: classify_chip(m, omega_range=rng, rates_rad_per_s=None).region),
             "slow-flow up/down drive sweeps: no pull-in (dynamics.design_window.classify_chip)")

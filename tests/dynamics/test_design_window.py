@@ -72,6 +72,22 @@ def test_sweep_criterion_agrees_with_region_classifier_on_the_fig14_points():
     assert by_regions(m) in ("C", "D")
 
 
+def test_auto_classifier_is_dynamics_regions_without_a_silent_fallback(monkeypatch):
+    """"auto" used to import dynamics.regions inside a catch-all and fall back to the sweep criterion
+    on any error; now dynamics.regions is a direct import and "sweep" is used only when named."""
+    import sys
+
+    import dynamics.design_window as dw
+    import dynamics.regions
+
+    monkeypatch.setitem(sys.modules, "dynamics.regions", None)     # a later import would now fail
+    for name in ("auto", "regions"):
+        _, label = region_classifier(name)
+        assert label.startswith("dynamics.regions.classify_region"), name
+    assert dw.classify_region is dynamics.regions.classify_region
+    assert "classify_chip" in region_classifier("sweep")[1]
+
+
 def test_bad_inputs():
     with pytest.raises(ParameterError, match="va_V"):
         design_window(vd_V=GRID, va_V=[5.0])
