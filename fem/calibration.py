@@ -16,7 +16,12 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 from fem.errors import CalibrationError
+
+if TYPE_CHECKING:
+    from fem.geometry import FlexureLayout
 
 __all__ = ["CALIBRATION_SCHEMA", "CALIBRATION_SCHEMA_VERSIONS", "Calibration", "load_calibration",
            "default_calibration"]
@@ -59,14 +64,16 @@ class Calibration:
             raise CalibrationError(f"Calibration.series_spring_theta_scaling must be one of "
                                    f"{list(SERIES_SPRING_SCALINGS)}. Got {self.series_spring_theta_scaling!r} instead.")
 
-    def series_spring_at(self, theta_deg: float) -> float:
-        """k_s at inclination `theta_deg` (E0), N/m."""
+    def series_spring_at(self, theta_deg: float, layout: "FlexureLayout | None" = None) -> float:
+        """k_s at inclination `theta_deg` (E0), N/m, for the beams' section of `layout`
+        (None: the paper's layout, `fem.geometry.PAPER_LAYOUT`)."""
         if self.series_spring_theta_scaling == "constant":
             return self.series_spring_N_per_m
         from fem.geometry import PAPER_LAYOUT
 
-        ratio = (PAPER_LAYOUT.section(theta_deg).second_moment_lateral_m4
-                 / PAPER_LAYOUT.section(0.0).second_moment_lateral_m4)
+        layout = PAPER_LAYOUT if layout is None else layout
+        ratio = (layout.section(theta_deg).second_moment_lateral_m4
+                 / layout.section(0.0).second_moment_lateral_m4)
         return self.series_spring_N_per_m * ratio
 
     def replace(self, **changes) -> "Calibration":

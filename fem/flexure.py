@@ -46,6 +46,9 @@ class FlexureResult:
     ``internal_force_N`` are per beam / per segment. ``newton_iterations`` per displacement step is the
     larger of the two unit solves (0 at x = 0). ``success`` is True for every returned result: a solve
     that cannot converge raises `fem.ConvergenceError` instead of returning a wrong number.
+    ``calibration_matches_model`` is True when the calibration's recorded inputs (mesh, Poisson ratio,
+    also in ``calibration``) are the solve's, False when they differ (logged as a warning: K and Γ then do
+    not reproduce the calibration targets), None when the calibration records no inputs.
     """
 
     theta_deg: float
@@ -70,6 +73,7 @@ class FlexureResult:
     mesh: dict = field(default_factory=dict)
     n_dofs: dict = field(default_factory=dict)
     calibration: dict = field(default_factory=dict)
+    calibration_matches_model: bool | None = None
     wall_s: float = 0.0
 
     def to_dict(self) -> dict:
@@ -96,8 +100,23 @@ def flexure_models(theta_deg: float, *, mesh: str | MeshDivisions = "default",
     """The (external, internal) unit models at `theta_deg` (cached; springs at E0)."""
     TrapezoidSection(theta_deg, layout.width_top_m, layout.height_m)  # validates θ
     cal = calibration if calibration is not None else default_calibration()
-    return _models(float(theta_deg), mesh_divisions(mesh), layout, cal.series_spring_at(theta_deg),
+    return _models(float(theta_deg), mesh_divisions(mesh), layout, cal.series_spring_at(theta_deg, layout),
                    cal.axial_spring_N_per_m)
+
+
+def _calibration_inputs_match(cal: Calibration, divisions: MeshDivisions,
+                              poisson_ratio: float) -> tuple[dict | None, float | None, bool | None]:
+    """(the calibration's recorded mesh, its Poisson ratio, whether both equal the solve's; None if unrecorded)."""
+    inputs = cal.document.get("inputs") if isinstance(cal.document, dict) else None
+    inputs = inputs if isinstance(inputs, dict) else {}
+    cal_mesh, cal_nu = inputs.get("mesh"), inputs.get("poisson_ratio")
+    if cal_mesh is None or cal_nu is None:
+        return cal_mesh, cal_nu, None
+    try:
+        same_nu = float(cal_nu) == poisson_ratio
+    except (TypeError, ValueError):
+        same_nu = False
+    return cal_mesh, cal_nu, bool(cal_mesh == divisions.to_dict() and same_nu)
 
 
 def _check_displacements(displacement_m: ArrayLike) -> NDArray[np.float64]:
@@ -193,7 +212,15 @@ def solve_flexure_units(theta_deg: float, temperature_K: float, *, mesh: str | M
         raise FemInputError(f"calibration must be a fem.Calibration or None; load a file with "
                             f"fem.load_calibration(path). Got {type(calibration).__name__} instead.")
     cal = calibration if calibration is not None else default_calibration()
-    external, internal = flexure_models(theta, mesh=mesh, calibration=cal, layout=layout)
+    divisions = mesh_divisions(mesh)
+    cal_mesh, cal_nu, matches = _calibration_inputs_match(cal, divisions, nu)
+    if matches is False:
+        logger.warning("the calibration (sha256 %s) was fitted with mesh %s and poisson_ratio %r, but this solve "
+                       "uses mesh %s and poisson_ratio %r: K and Gamma will not reproduce the calibration "
+                       "targets; calibrate with these inputs (python -m fem calibrate --mesh ... "
+                       "--poisson-ratio ...) for a calibrated model", cal.sha256[:12], cal_mesh, cal_nu,
+                       divisions.to_dict(), nu)
+    external, internal = flexure_models(theta, mesh=divisions, calibration=cal, layout=layout)
     scale = material.E_Pa / E0_PA
     logger.info("solving theta=%g deg, T=%g K: external beam (%d dof)", theta, T, external.n_dofs)
     ext: BeamPathResult = external.solve_path(x, material, support_scale=scale, newton=newton)
@@ -212,10 +239,12 @@ def solve_flexure_units(theta_deg: float, temperature_K: float, *, mesh: str | M
         residual_norm_N=[max(a, b) for a, b in zip(ext.residual_norm_N, inn.residual_norm_N)],
         step_cuts=ext.step_cuts + inn.step_cuts, youngs_modulus_Pa=material.E_Pa,
         poisson_ratio=nu, thermal_strain=bool(thermal_strain),
-        mesh=mesh_divisions(mesh).to_dict(), n_dofs={"external": external.n_dofs, "internal": internal.n_dofs},
+        mesh=divisions.to_dict(), n_dofs={"external": external.n_dofs, "internal": internal.n_dofs},
         calibration={"series_spring_N_per_m": cal.series_spring_N_per_m,
                      "axial_spring_N_per_m": cal.axial_spring_N_per_m,
                      "series_spring_theta_scaling": cal.series_spring_theta_scaling,
-                     "series_spring_at_theta_N_per_m": cal.series_spring_at(theta), "sha256": cal.sha256},
+                     "series_spring_at_theta_N_per_m": cal.series_spring_at(theta, layout), "sha256": cal.sha256,
+                     "mesh": cal_mesh, "poisson_ratio": cal_nu},
+        calibration_matches_model=matches,
         wall_s=time.perf_counter() - t0)
     return result, [(external, ext, material), (internal, inn, material)]
