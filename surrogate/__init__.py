@@ -17,7 +17,7 @@ from surrogate.errors import (CampaignError, FitError, IntegrityError, InvalidIn
                               OutOfDomainError,
                               SchemaVersionError, SurrogateError, UnknownSurrogateError)
 from surrogate.published import PublishedPolynomial
-from surrogate.store import StoredSurrogate, SurrogateStore
+from surrogate.store import StoredSurrogate, SurrogateStore, parse_ref
 
 __all__ = ["load", "StiffnessSurrogate", "StiffnessValues", "PublishedPolynomial", "StoredSurrogate",
            "SurrogateStore", "SurrogateError", "OutOfDomainError", "UnknownSurrogateError",
@@ -48,9 +48,9 @@ def load(ref: str, store: str | Path | None = None) -> StiffnessSurrogate:
     SchemaVersionError
         If the stored document has an unknown schema or schema_version.
     """
-    name, _, version = str(ref).partition("@")
+    name, version = parse_ref(ref)  # the store's parser, so built-ins accept exactly what the service does
     if name in BUILTIN:
-        if version in ("", "1", "v0001", "latest"):
+        if version in (None, 1):
             return BUILTIN[name]()
-        raise UnknownSurrogateError(f"Built-in surrogate {name!r} has only version 1; got {ref!r}.")
+        raise UnknownSurrogateError(f"Built-in surrogate {name!r} has only version 1 (or 'latest'); got {ref!r}.")
     return SurrogateStore(store).load(ref)

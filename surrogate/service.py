@@ -117,7 +117,7 @@ class SurrogateService:
         route = tuple(segments)
         if route == ("health",):
             self._no_query(query)
-            return {"status": "ok", "store": str(self.store.root), "n_stored": len(self.store.names())}
+            return {"status": "ok", "n_stored": len(self.store.names())}  # no server path to clients
         if route == ("openapi.json",):
             self._no_query(query)
             return OPENAPI

@@ -42,9 +42,10 @@ DEFAULT_STORE = Path("data") / "surrogates"
 #: Names reserved for built-in surrogates (cannot be stored).
 RESERVED_NAMES = frozenset({"zhang2022"})
 
-_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
-_VERSION_DIR = re.compile(r"v(\d{4,})")
-_VERSION_REF = re.compile(r"v?(\d{1,9})")
+# ASCII only: "\d" (and int()) would also take other scripts' digits, e.g. "\u0661" (ARABIC-INDIC ONE) as 1.
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}", re.ASCII)
+_VERSION_DIR = re.compile(r"v([0-9]{4,})", re.ASCII)
+_VERSION_REF = re.compile(r"v?([0-9]{1,9})", re.ASCII)
 _REQUIRED = ("schema", "schema_version", "name", "version", "created_utc", "inputs", "outputs", "model",
              "domain", "metrics", "provenance")
 
@@ -58,10 +59,12 @@ def validate_name(name: str) -> str:
 
 
 def parse_version(text: str) -> int | None:
-    """Parse ``"latest"`` (→ None), ``"3"`` or ``"v0003"`` (→ 3); raise on anything else."""
+    """Parse ``"latest"`` or ``""`` (→ None), ``"3"``, ``"v3"`` or ``"v0003"`` (→ 3), ASCII digits only;
+    raise :class:`InvalidReferenceError` on anything else. The one version parser of the package
+    (built-in and stored surrogates, Python API, CLI and HTTP service)."""
     if text in ("", "latest"):
         return None
-    match = _VERSION_REF.fullmatch(text)
+    match = _VERSION_REF.fullmatch(text) if isinstance(text, str) else None
     if not match or int(match.group(1)) < 1:
         raise InvalidReferenceError(f"Invalid surrogate version {text!r}: use 'latest', a positive integer "
                                     "or vNNNN.")

@@ -65,8 +65,9 @@ def test_fit_list_show_eval_compare(quick_campaign, store_dir, tmp_path, capsys)
     (["eval", "a/../b", "--theta", "0", "--temperature", "300"], "Invalid surrogate name"),
     (["fit", "/nonexistent-campaign", "--name", "x"], "is not a campaign directory"),
     (["show", "zhang2022@3"], "only version 1"),
-    (["eval", "zhang2022", "--theta", "1e200", "--temperature", "300", "--extrapolate", "--json"],
-     "non-finite K_N_per_m=-inf at theta_deg=1e+200"),
+    pytest.param(["eval", "zhang2022", "--theta", "1e200", "--temperature", "300", "--extrapolate", "--json"],
+                 "non-finite K_N_per_m=-inf at theta_deg=1e+200",
+                 marks=pytest.mark.filterwarnings("ignore:extrapolating surrogate:UserWarning")),
 ])
 def test_expected_failures_exit_1_with_one_line(argv, message, store_dir, capsys):
     assert main([*argv, "--store", str(store_dir)]) == 1

@@ -62,7 +62,7 @@ def _raw(server, method, path):
 
 
 def test_health_list_show_and_openapi(server, fitted_store):
-    assert _get(server, "/health") == (200, {"status": "ok", "store": str(fitted_store), "n_stored": 1})
+    assert _get(server, "/health") == (200, {"status": "ok", "n_stored": 1})  # never the server's store path
     status, listed = _get(server, "/surrogates")
     assert status == 200
     assert {e["name"]: e["versions"] for e in listed["surrogates"]} == {"zhang2022": [1], "quick": [1, 2]}
@@ -75,7 +75,8 @@ def test_health_list_show_and_openapi(server, fitted_store):
 
 
 @pytest.mark.parametrize("ref, version", [("quick@1", "1"), ("quick@2", "latest"), ("quick@2", "v0002"),
-                                          ("zhang2022@1", "1")])
+                                          ("zhang2022@1", "1"), ("zhang2022@v1", "v1"), ("zhang2022@01", "01"),
+                                          ("zhang2022@latest", "latest"), ("quick@v2", "v2")])
 def test_eval_equals_the_python_api_exactly(server, fitted_store, ref, version):
     model = surrogate.load(ref, store=fitted_store)
     name = ref.split("@")[0]
@@ -109,6 +110,9 @@ BAD_REQUESTS = [
     ("GET", "/surrogates/quick/9/eval?theta_deg=0&temperature_K=300", 404),
     ("GET", "/surrogates/quick/0", 400), ("GET", "/surrogates/quick/abc", 400), ("GET", "/surrogates/zhang2022/2", 404),
     ("GET", "/surrogates/quick@1", 400), ("GET", "/surrogates/nope", 404),
+    ("GET", "/surrogates/quick/%D9%A1", 400), ("GET", "/surrogates/quick/v%D9%A1", 400),  # ARABIC-INDIC ONE
+    ("GET", "/surrogates/quick/%EF%BC%91/eval?theta_deg=0&temperature_K=300", 400),  # FULLWIDTH ONE
+    ("GET", "/surrogates/zhang2022/%D9%A1", 400), ("GET", "/surrogates/qu%C3%ABck/1", 400),
     ("GET", "/surrogates/../../etc/passwd", 404), ("GET", "/surrogates/%2e%2e/1", 400),
     ("GET", "/surrogates/..%2F..%2Fetc/1", 400), ("GET", "/surrogates/quick/..%2F..%2F..%2Fetc%2Fpasswd", 400),
     ("GET", "/surrogates/quick/1/../../../../etc/passwd", 404), ("GET", "/../../etc/passwd", 404),

@@ -113,10 +113,26 @@ def test_a_version_copied_under_another_number_is_refused(quick_campaign, store_
         surrogate.load("fem@2", store=store_dir)
 
 
-@pytest.mark.parametrize("ref", ["../etc@1", "a/b@1", "fem@0", "fem@-1", "fem@1.5", "fem@../../x", "", ".."])
+@pytest.mark.parametrize("ref", ["../etc@1", "a/b@1", "fem@0", "fem@-1", "fem@1.5", "fem@../../x", "", "..",
+                                 "fem@\u0661", "fem@v\u0661", "fem@\uff11", "f\u00ebm@1", "zhang2022@\u0661"])
 def test_malformed_references_are_refused_before_touching_files(store_dir, ref):
     with pytest.raises(InvalidReferenceError):
         surrogate.load(ref, store=store_dir)
+
+
+@pytest.mark.parametrize("version", ["", "@1", "@v1", "@v0001", "@01", "@latest"])
+def test_builtin_and_stored_references_take_the_same_versions(quick_campaign, store_dir, version):
+    _save(store_dir, quick_campaign)
+    assert surrogate.load(f"zhang2022{version}").ref == "zhang2022@1"
+    assert surrogate.load(f"fem{version}", store=store_dir).ref == "fem@1"
+
+
+def test_a_version_directory_with_non_ascii_digits_is_not_a_version(quick_campaign, store_dir):
+    import shutil
+
+    _save(store_dir, quick_campaign)
+    shutil.copytree(store_dir / "fem" / "v0001", store_dir / "fem" / "v\u0660\u0660\u0660\u0662")  # int() -> 2
+    assert SurrogateStore(store_dir).versions("fem") == [1]
 
 
 def test_unknown_names_and_versions(quick_campaign, store_dir):
