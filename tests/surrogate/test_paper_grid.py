@@ -24,8 +24,12 @@ REPO = Path(__file__).resolve().parents[2]
 CAMPAIGN = REPO / "data" / "campaigns" / "paper-results"
 STORE = REPO / "data" / "surrogates"
 
-pytestmark = pytest.mark.skipif(not (CAMPAIGN / "manifest.json").is_file(),
-                                reason=f"paper-grid campaign {CAMPAIGN} not committed yet")
+
+def test_the_committed_paper_grid_campaign_is_present():
+    """The campaign is committed data: missing files are a defect and fail here (never a skip)."""
+    missing = [name for name in ("manifest.json", "stiffness.csv", "forces.csv") if not (CAMPAIGN / name).is_file()]
+    assert not missing, (f"{CAMPAIGN} lacks {missing}: the committed paper-grid campaign is incomplete; restore it "
+                         "with `git checkout -- data/campaigns/paper-results`.")
 
 
 class _InMemory(surrogate.StiffnessSurrogate):
