@@ -63,9 +63,13 @@ def _stiffness(args: argparse.Namespace) -> int:
 def _calibrate(args: argparse.Namespace) -> int:
     from fem.calibrate import calibrate_supports
 
+    def refuse_existing() -> None:
+        if args.output.exists() and not args.overwrite:
+            raise FemError(f"{args.output} exists; calibrations are written once. Pass --overwrite or a new path.")
+
+    refuse_existing()  # before the fit (minutes on the default mesh), not after it
     cal = calibrate_supports(mesh=args.mesh, poisson_ratio=args.poisson_ratio)
-    if args.output.exists() and not args.overwrite:
-        raise FemError(f"{args.output} exists; calibrations are written once. Pass --overwrite or a new path.")
+    refuse_existing()  # the file may have appeared meanwhile
     args.output.parent.mkdir(parents=True, exist_ok=True)
     args.output.write_text(json.dumps(cal.to_dict(), indent=1) + "\n")
     print(args.output)

@@ -16,6 +16,7 @@ __all__ = [
     "Material",
     "youngs_modulus_Pa",
     "check_temperature",
+    "T_MAX_K",
 ]
 
 E0_PA = 170e9
@@ -27,19 +28,26 @@ E_TEMPERATURE_COEFFICIENT_PER_K = -5e-5
 DEFAULT_POISSON_RATIO = 0.28
 """Isotropic-averaged Poisson ratio of silicon (Hopcroft et al. 2010 quote 0.22-0.28; 0.28 is the
 value commonly paired with E = 170 GPa in isotropic MEMS FE models). Its effect on K and Γ is
-measured in ``benchmarks/bench_fem_poisson_thermal.py``."""
+measured in ``benchmarks/bench_fem_sensitivity.py``."""
 SILICON_CTE_PER_K = 2.6e-6
 """Linear thermal expansion coefficient of silicon near 300 K, 1/K (Okada & Tokumaru 1984)."""
+T_MAX_K = T0_K - 1.0 / E_TEMPERATURE_COEFFICIENT_PER_K
+"""20300 K: E(T) = E0 (1 − 5e-5 (T − 300 K)) > 0 only below it, so temperatures must be in (0, T_MAX_K)."""
 
 
 def check_temperature(temperature_K: float) -> float:
-    """Return `temperature_K` as float or raise `FemInputError` if it is not a finite value > 0 K."""
+    """Return `temperature_K` as float or raise `FemInputError` if it is not a finite value in the open
+    range (0 K, `T_MAX_K` = 20300 K), where E(T) of eq. (14) is positive."""
     try:
         value = float(temperature_K)
     except (TypeError, ValueError):
         raise FemInputError(f"temperature_K must be a number of kelvin > 0. Got {temperature_K!r} instead.") from None
     if not math.isfinite(value) or value <= 0.0:
         raise FemInputError(f"temperature_K must be a finite number of kelvin > 0. Got {temperature_K!r} instead.")
+    if value >= T_MAX_K:
+        raise FemInputError(f"temperature_K must be below {T_MAX_K:g} K: the Young's modulus E(T) = E0 (1 - 5e-5/K "
+                            f"(T - 300 K)) is > 0 only in the open range (0, {T_MAX_K:g}) K. Got {temperature_K!r} "
+                            "instead.")
     return value
 
 

@@ -1,0 +1,58 @@
+"""Temperatures where E(T) of eq. (14) is not positive are refused by name; `fem calibrate` refuses an
+existing output before the expensive fit; the material module's benchmark reference exists."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+import fem
+import fem.material
+from fem._cli import main
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+@pytest.mark.parametrize("T", [20300.0, 30000.0, 1e300])
+def test_temperature_where_E_is_not_positive_names_the_temperature_and_range(T):
+    with pytest.raises(fem.FemInputError, match=r"temperature_K must be below 20300 K.*open range \(0, 20300\) K\. "
+                                                f"Got {re.escape(repr(T))} instead"):
+        fem.solve_flexure_system(0.0, T, mesh="coarse")
+    with pytest.raises(fem.FemInputError, match="temperature_K must be below 20300 K"):
+        fem.youngs_modulus_Pa(T)
+
+
+def test_temperature_just_below_the_limit_is_accepted():
+    assert fem.material.T_MAX_K == 20300.0
+    assert 0 < fem.youngs_modulus_Pa(20299.0) < 1e7
+
+
+def test_cli_stiffness_at_30000_K_names_the_temperature(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["stiffness", "--theta", "0", "--temperature", "30000", "--mesh", "coarse"])
+    assert exc.value.code == 1
+    err = capsys.readouterr().err
+    assert "temperature_K must be below 20300 K" in err and "30000.0" in err and "E_Pa" not in err
+    assert err.count("\n") == 1
+
+
+def test_cli_calibrate_refuses_an_existing_output_before_fitting(tmp_path, capsys, monkeypatch):
+    import fem.calibrate
+
+    def no_fit(**kwargs):
+        raise AssertionError("the fit ran although the output exists")
+
+    monkeypatch.setattr(fem.calibrate, "calibrate_supports", no_fit)
+    out = tmp_path / "c.json"
+    out.write_text("{}")
+    with pytest.raises(SystemExit) as exc:
+        main(["calibrate", "--mesh", "coarse", "--output", str(out)])
+    assert exc.value.code == 1 and "written once" in capsys.readouterr().err
+    assert out.read_text() == "{}"
+
+
+def test_material_module_names_only_existing_benchmarks():
+    source = (REPO / "fem" / "material.py").read_text()
+    named = re.findall(r"benchmarks/[\w./-]+\.py", source)
+    assert "benchmarks/bench_fem_sensitivity.py" in named
+    assert [name for name in named if not (REPO / name).is_file()] == []
