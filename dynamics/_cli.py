@@ -36,13 +36,9 @@ def add_force_factor_option(p: argparse.ArgumentParser) -> None:
                         "both faces of each finger (equations.md §(c)7); 1 = literal N)")
 
 
-def _add_operating_point(p: argparse.ArgumentParser, *, va: bool) -> None:
-    p.add_argument("--vd", type=float, required=True, help="DC bias V_D in volts (> 0)")
-    if va:
-        p.add_argument("--va", type=float, required=True, help="AC amplitude V_A in volts (>= 0)")
-    p.add_argument("--theta", type=float, default=0.0, help="inclination angle in degrees (default 0)")
-    p.add_argument("--temperature", type=float, default=300.0, help="temperature in K (default 300)")
-    p.add_argument("--omega-z", type=float, default=50.0, help="angular rate in rad/s (default 50)")
+def add_stiffness_options(p: argparse.ArgumentParser) -> None:
+    """``--surrogate --store --force-factor --freeze-stiffness-at --extrapolate``: where K, Γ come from
+    (part of :func:`_add_operating_point`; alone for subcommands that sweep the operating point)."""
     p.add_argument("--surrogate", default="zhang2022", help="stiffness surrogate reference (default zhang2022)")
     p.add_argument("--store", type=Path, default=None, help="surrogate store directory (default ./data/surrogates)")
     add_force_factor_option(p)
@@ -52,15 +48,52 @@ def _add_operating_point(p: argparse.ArgumentParser, *, va: bool) -> None:
                    help="allow (θ, T) outside the surrogate's domain (with a warning)")
 
 
-def build_model_from_args(args: argparse.Namespace) -> GyroscopeModel:
-    """The :class:`GyroscopeModel` described by the common operating-point options."""
+def _add_operating_point(p: argparse.ArgumentParser, *, va: bool, temperature: bool = True,
+                         omega_z: bool = True) -> None:
+    """The operating-point options read by :func:`build_model_from_args` (one definition for every
+    subcommand that analyses one model). ``temperature=False`` / ``omega_z=False`` leave out
+    ``--temperature`` / ``--omega-z`` for analyses that set T or the rate themselves."""
+    p.add_argument("--vd", type=float, required=True, help="DC bias V_D in volts (> 0)")
+    if va:
+        p.add_argument("--va", type=float, required=True, help="AC amplitude V_A in volts (>= 0)")
+    p.add_argument("--theta", type=float, default=0.0, help="inclination angle in degrees (default 0)")
+    if temperature:
+        p.add_argument("--temperature", type=float, default=300.0, help="temperature in K (default 300)")
+    if omega_z:
+        p.add_argument("--omega-z", type=float, default=50.0, help="angular rate in rad/s (default 50)")
+    add_stiffness_options(p)
+
+
+def _check_freeze_angle(stiffness: Any, deg: float, extrapolate: bool) -> None:
+    """Name --freeze-stiffness-at (not the model's theta_deg) when its angle is unusable."""
+    if not math.isfinite(deg):
+        raise DynamicsError(f"--freeze-stiffness-at must be a finite angle in degrees; got {deg!r}.")
+    lo, hi = getattr(stiffness, "domain", {}).get("theta_deg", (-math.inf, math.inf))
+    if not extrapolate and not lo <= deg <= hi:
+        raise DynamicsError(f"--freeze-stiffness-at {deg!r} is outside the theta_deg domain [{lo:g}, {hi:g}] "
+                            f"of surrogate {getattr(stiffness, 'ref', '?')!r}; freeze the stiffness at an angle "
+                            "inside it, or pass --extrapolate.")
+
+
+def build_model_from_args(args: argparse.Namespace, **overrides: Any) -> GyroscopeModel:
+    """The :class:`GyroscopeModel` described by the options of :func:`_add_operating_point`.
+
+    Options a subcommand leaves out take the model's values for an analysis that replaces them:
+    ``--va`` 0 V, ``--temperature`` 300 K, ``--omega-z`` 0 rad/s. `overrides` (GyroscopeModel
+    keyword arguments, e.g. ``temperature_K=300.0``) take precedence over the options.
+    """
     import surrogate
 
     stiffness = surrogate.load(args.surrogate, store=args.store)
-    return GyroscopeModel(GyroscopeParameters(force_factor=args.force_factor), stiffness,
-                          theta_deg=args.theta, temperature_K=args.temperature, vd_V=args.vd,
-                          va_V=getattr(args, "va", 0.0), omega_z_rad_per_s=args.omega_z,
-                          stiffness_theta_deg=args.freeze_stiffness_at, extrapolate=args.extrapolate)
+    freeze = getattr(args, "freeze_stiffness_at", None)
+    if freeze is not None:
+        _check_freeze_angle(stiffness, freeze, args.extrapolate)
+    kwargs: dict[str, Any] = dict(theta_deg=args.theta, temperature_K=getattr(args, "temperature", 300.0),
+                                  vd_V=args.vd, va_V=getattr(args, "va", 0.0),
+                                  omega_z_rad_per_s=getattr(args, "omega_z", 0.0),
+                                  stiffness_theta_deg=freeze, extrapolate=args.extrapolate)
+    kwargs.update(overrides)
+    return GyroscopeModel(GyroscopeParameters(force_factor=args.force_factor), stiffness, **kwargs)
 
 
 def json_ready(obj: Any) -> Any:

@@ -66,10 +66,6 @@ CLAIMS: list[tuple[int, str]] = [
 Evaluator = Callable[[Mapping[str, Any]], tuple[str, bool | None, str]]
 
 
-def _fmt(v: float, unit: str = "", digits: int = 4) -> str:
-    return f"{v:.{digits}g}{(' ' + unit) if unit else ''}"
-
-
 def _monotone(seq: list[float], sign: int) -> bool:
     return all(sign * (b - a) > 0 for a, b in zip(seq, seq[1:]))
 

@@ -31,7 +31,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dynamics._cli import _print
+from dynamics._cli import _check_freeze_angle, _print, add_stiffness_options
 from dynamics.errors import NoBarrierError, ParameterError
 from dynamics.model import GyroscopeModel, GyroscopeParameters
 from dynamics.performance import DEFAULT_RATES_RAD_PER_S, sense_at_drive_state, sensitivity, slowflow_sweep
@@ -166,7 +166,8 @@ def design_window(stiffness: Any = "zhang2022", *, theta_nominal_deg: float = 0.
                   params: GyroscopeParameters | None = None, theta_values_deg: Sequence[float] | None = None,
                   omega_range: tuple[float, float] = DEFAULT_OMEGA_RANGE,
                   rates_rad_per_s: ArrayLike = DEFAULT_RATES_RAD_PER_S, classifier: str = "auto",
-                  progress: Callable[[int, int], None] | None = None) -> DesignWindow:
+                  progress: Callable[[int, int], None] | None = None, extrapolate: bool = False,
+                  stiffness_theta_deg: float | None = None) -> DesignWindow:
     """Feasible (V_D, V_A) for every chip θ ∈ nominal ± spread at every temperature, and worst-case S.
 
     Parameters
@@ -188,6 +189,8 @@ def design_window(stiffness: Any = "zhang2022", *, theta_nominal_deg: float = 0.
         :func:`classify_chip` (pull-in on quasi-static up/down sweeps).
     progress : callable, optional
         ``progress(done, total)`` after each grid point.
+    extrapolate, stiffness_theta_deg : bool, float, optional
+        As in :class:`GyroscopeModel` (every chip model derives from one base model and keeps them).
 
     Raises
     ------
@@ -209,7 +212,8 @@ def design_window(stiffness: Any = "zhang2022", *, theta_nominal_deg: float = 0.
         thetas = _theta_samples(theta_nominal_deg, theta_spread_deg, theta_samples)
     temps = np.asarray(temperatures_K, dtype=float).ravel()
     base = GyroscopeModel(params, stiffness, theta_deg=float(theta_nominal_deg), temperature_K=300.0,
-                          vd_V=float(vds[0]), va_V=float(vas[0]), omega_z_rad_per_s=0.0)
+                          vd_V=float(vds[0]), va_V=float(vas[0]), omega_z_rad_per_s=0.0,
+                          stiffness_theta_deg=stiffness_theta_deg, extrapolate=extrapolate)
     chips = [(float(theta_nominal_deg), 300.0)] + [(float(th), float(t)) for th in thetas for t in temps
                                                     if not (th == theta_nominal_deg and t == 300.0)]
     # working frequency of each chip: its own ω_x at 300 K
@@ -314,7 +318,8 @@ def region_classifier(name: str = "auto", omega_range: tuple[float, float] | Non
 
 def spot_check(window: DesignWindow, stiffness: Any = "zhang2022", *, n_inside: int = 4, n_outside: int = 3,
                chips_per_point: int = 2, seed: int = 0, margin_V: float = 1.0,
-               params: GyroscopeParameters | None = None, classifier: str = "auto") -> SpotCheck:
+               params: GyroscopeParameters | None = None, classifier: str = "auto", extrapolate: bool = False,
+               stiffness_theta_deg: float | None = None) -> SpotCheck:
     """Validate `window`: random interior points with random (θ, T) from the spread must be A or B;
     points `margin_V` beyond the bisected boundary (along V_A) must fail for one of the sampled chips.
 
@@ -324,7 +329,7 @@ def spot_check(window: DesignWindow, stiffness: Any = "zhang2022", *, n_inside: 
     rng = np.random.default_rng(seed)
     classify, label = region_classifier(classifier, window.omega_range)
     base = GyroscopeModel(params, stiffness, theta_deg=window.theta_nominal_deg, vd_V=10.0, va_V=10.0,
-                          omega_z_rad_per_s=0.0)
+                          omega_z_rad_per_s=0.0, stiffness_theta_deg=stiffness_theta_deg, extrapolate=extrapolate)
 
     def region(th: float, t: float, vd: float, va: float) -> str:
         return classify(base.with_operating_point(theta_deg=th, temperature_K=t, vd_V=vd, va_V=va))
@@ -386,15 +391,18 @@ def _cmd_design_window(args: argparse.Namespace) -> int:
         raise ParameterError(f"--points must be >= 2; got {args.points!r}.")
     log.setLevel(logging.INFO)             # one progress line per grid point on stderr
     stiffness = surrogate.load(args.surrogate, store=args.store)
+    if args.freeze_stiffness_at is not None:
+        _check_freeze_angle(stiffness, args.freeze_stiffness_at, args.extrapolate)
+    model_opts = dict(params=GyroscopeParameters(force_factor=args.force_factor), extrapolate=args.extrapolate,
+                      stiffness_theta_deg=args.freeze_stiffness_at)
     temps = np.linspace(args.t_min, args.t_max, args.t_samples) if args.t_samples > 1 else np.array([args.t_min])
     win = design_window(stiffness, theta_nominal_deg=args.theta, theta_spread_deg=args.theta_spread,
                         theta_samples=args.theta_samples, temperatures_K=temps, theta_values_deg=args.theta_values,
                         vd_V=np.linspace(*args.vd_range, args.points), va_V=np.linspace(*args.va_range, args.points),
-                        params=GyroscopeParameters(force_factor=args.force_factor))
+                        **model_opts)
     data = win.to_dict()
     if args.spot_checks > 0:
-        chk = spot_check(win, stiffness, n_inside=args.spot_checks, n_outside=args.spot_checks,
-                         params=GyroscopeParameters(force_factor=args.force_factor))
+        chk = spot_check(win, stiffness, n_inside=args.spot_checks, n_outside=args.spot_checks, **model_opts)
         data["spot_check"] = chk.to_dict()
     else:
         chk = None
@@ -417,8 +425,6 @@ def _cmd_design_window(args: argparse.Namespace) -> int:
 
 def add_subcommands(subparsers: Any) -> None:
     """Register ``design-window`` on the dynamics CLI."""
-    from dynamics._cli import add_force_factor_option
-
     p = subparsers.add_parser("design-window", help="(V_D, V_A) keeping every chip of a θ spread in regions "
                                                     "A/B at every temperature; max worst-case S")
     p.add_argument("--theta", type=float, default=0.0, help="nominal inclination in degrees (default 0)")
@@ -435,9 +441,7 @@ def add_subcommands(subparsers: Any) -> None:
                    help="V_A grid range in volts (default 5 40)")
     p.add_argument("--points", type=int, default=8, help="grid points per axis (default 8)")
     p.add_argument("--spot-checks", type=int, default=3, help="random interior / boundary checks (default 3)")
-    p.add_argument("--surrogate", default="zhang2022", help="stiffness surrogate ref (default zhang2022)")
-    p.add_argument("--store", default=None, help="surrogate store directory (default ./data/surrogates)")
-    add_force_factor_option(p)
+    add_stiffness_options(p)
     p.add_argument("--plot", type=Path, default=None, metavar="PNG", help="also save the window plot")
     p.add_argument("--json", action="store_true", help="print the full result as JSON")
     p.set_defaults(func=_cmd_design_window)

@@ -28,9 +28,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
-from dynamics._cli import _print
+from dynamics._cli import _add_operating_point, _print, build_model_from_args
 from dynamics.errors import NoBarrierError, ParameterError
-from dynamics.model import PAPER_FORCE_FACTOR, GyroscopeModel, GyroscopeParameters, NondimParams
+from dynamics.model import GyroscopeModel, NondimParams
 from dynamics.pullin import pull_in_point
 from dynamics.slowflow import FORCE_MODELS, SlowFlow
 
@@ -443,30 +443,12 @@ def sense_at_drive_state(model: GyroscopeModel, drive_state: ArrayLike, *, Omega
 # CLI
 # ---------------------------------------------------------------------------------------------------
 
-def model_from_args(args: argparse.Namespace, *, temperature_K: float | None = None) -> GyroscopeModel:
-    """Build the model named by the common CLI options (--vd --va --theta --temperature --surrogate
-    --force-factor)."""
-    import surrogate
-
-    params = GyroscopeParameters(force_factor=float(getattr(args, "force_factor", PAPER_FORCE_FACTOR)))
-    T = args.temperature if temperature_K is None else temperature_K
-    stiffness = surrogate.load(args.surrogate, store=getattr(args, "store", None))
-    return GyroscopeModel(params, stiffness, theta_deg=args.theta, temperature_K=T, vd_V=args.vd,
-                          va_V=args.va, omega_z_rad_per_s=0.0)
-
-
 def add_model_arguments(p: argparse.ArgumentParser, *, temperature: bool = True) -> None:
-    """The operating-point options shared by this module's subcommands."""
-    from dynamics._cli import add_force_factor_option
-
-    p.add_argument("--vd", type=float, required=True, help="DC bias V_D in volts (> 0)")
-    p.add_argument("--va", type=float, required=True, help="AC amplitude V_A in volts (>= 0)")
-    p.add_argument("--theta", type=float, default=0.0, help="inclination angle in degrees (default 0)")
-    if temperature:
-        p.add_argument("--temperature", type=float, default=300.0, help="temperature in K (default 300)")
-    p.add_argument("--surrogate", default="zhang2022", help="stiffness surrogate ref (default zhang2022)")
-    p.add_argument("--store", default=None, help="surrogate store directory (default ./data/surrogates)")
-    add_force_factor_option(p)
+    """The options of this module's and :mod:`dynamics.temperature`'s subcommands: the one operating-point
+    builder of :mod:`dynamics._cli` (``--vd --va --theta [--temperature] --surrogate --store
+    --force-factor --freeze-stiffness-at --extrapolate``; no ``--omega-z``: the rate grid replaces it)
+    plus ``--force-model`` and ``--json``."""
+    _add_operating_point(p, va=True, temperature=temperature, omega_z=False)
     p.add_argument("--force-model", choices=FORCE_MODELS, default="taylor",
                    help="averaged forces: sextic Taylor (paper, default) or exact")
     p.add_argument("--json", action="store_true", help="print the full result as JSON")
@@ -476,7 +458,7 @@ def _cmd_sensitivity(args: argparse.Namespace) -> int:
     if args.rate_max <= 0 or args.rate_points < 2:
         raise ParameterError(f"--rate-max must be > 0 and --rate-points >= 2; got {args.rate_max!r}, "
                              f"{args.rate_points!r}.")
-    model = model_from_args(args)
+    model = build_model_from_args(args)
     res = sensitivity(model, Omega=args.omega, omega_z_rad_per_s=np.linspace(0, args.rate_max, args.rate_points),
                       direction=args.direction, force_model=args.force_model)
     if args.json:

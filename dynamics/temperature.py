@@ -19,12 +19,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dynamics._cli import _print
+from dynamics._cli import _print, build_model_from_args
 from dynamics.errors import ParameterError
 from dynamics.model import GyroscopeModel
 from dynamics.performance import (DEFAULT_RATES_RAD_PER_S, add_model_arguments, check_drive_amplitude,
-                                  coriolis_gain_per_rate,
-                                  model_from_args, sensitivity, slowflow_sweep)
+                                  coriolis_gain_per_rate, sensitivity, slowflow_sweep)
 
 __all__ = ["TemperatureStability", "temperature_stability", "sense_peak_frequency_Hz",
            "DEFAULT_TEMPERATURES_K", "add_subcommands"]
@@ -131,12 +130,12 @@ def temperature_stability(model: GyroscopeModel, temperatures_K: ArrayLike = DEF
     rates = np.asarray(omega_z_rad_per_s, dtype=float)
     ref = model.with_operating_point(temperature_K=float(reference_K))
     n = T.size
-    out = {k: np.full(n, np.nan) for k in ("Omega", "K", "G", "fx", "As", "S", "dnl", "peak")}
+    out = {k: np.full(n, np.nan) for k in ("Omega", "K", "Gamma", "fx", "As", "S", "dnl", "peak")}
     messages = []
     for i, t in enumerate(T):
         m = model.with_operating_point(temperature_K=float(t))
         Om = ref.omega_x_rad_per_s / m.omega_x_rad_per_s
-        out["Omega"][i], out["K"][i], out["G"][i], out["fx"][i] = Om, m.K_N_per_m, m.Gamma_N_per_m3, m.f_x_Hz
+        out["Omega"][i], out["K"][i], out["Gamma"][i], out["fx"][i] = Om, m.K_N_per_m, m.Gamma_N_per_m3, m.f_x_Hz
         res = sensitivity(m, Omega=Om, omega_z_rad_per_s=rates, force_model=force_model)
         if not res.success:
             messages.append(f"T={t:g} K: {res.message}")
@@ -156,7 +155,7 @@ def temperature_stability(model: GyroscopeModel, temperatures_K: ArrayLike = DEF
 
     return TemperatureStability(
         theta_deg=model.theta_deg, vd_V=model.vd_V, va_V=model.va_V, reference_K=float(reference_K),
-        temperature_K=T, Omega=out["Omega"], K_N_per_m=out["K"], Gamma_N_per_m3=out["G"], f_x_Hz=out["fx"],
+        temperature_K=T, Omega=out["Omega"], K_N_per_m=out["K"], Gamma_N_per_m3=out["Gamma"], f_x_Hz=out["fx"],
         rate_rad_per_s=float(rates[-1]), A_s_m=out["As"], output_change=change, S_m_per_rad_s=out["S"],
         nonlinearity=out["dnl"], kappa=kappa, change_at_240K=at(240.0), change_at_360K=at(360.0),
         peak_frequency_Hz=out["peak"] if peak else None, surrogate=model.stiffness_ref,
@@ -186,7 +185,7 @@ def _cli_temperatures(t_min: float, t_max: float, t_step: float) -> Array:
 
 def _cmd_temperature(args: argparse.Namespace) -> int:
     temps = _cli_temperatures(args.t_min, args.t_max, args.t_step)
-    model = model_from_args(args, temperature_K=300.0)
+    model = build_model_from_args(args, temperature_K=300.0)
     res = temperature_stability(model, temps, force_model=args.force_model, peak=args.peak)
     if args.json:
         _print(res.to_dict(), True)

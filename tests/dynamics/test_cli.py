@@ -59,6 +59,8 @@ def test_sweep_json_and_plot(capsys, tmp_path):
     (["temperature-stability", "--vd", "20", "--va", "10", "--t-min", "360", "--t-max", "240"],
      "--t-min must be <= --t-max"),
     (["temperature-stability", "--vd", "20", "--va", "10", "--t-step", "1e-9"], "at most 1001"),
+    (["pull-in", "--vd", "30", "--freeze-stiffness-at", "9"], "--freeze-stiffness-at 9.0 is outside"),
+    (["sensitivity", "--vd", "30", "--va", "10", "--freeze-stiffness-at", "9"], "--freeze-stiffness-at 9.0"),
 ])
 def test_bad_input_is_one_line_exit_1(argv, match, capsys):
     with pytest.raises(SystemExit) as exc:
@@ -77,3 +79,29 @@ def test_usage_error_exits_2(capsys):
 def test_parser_has_core_subcommands():
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     assert {"model", "pull-in", "sweep", "figures"} <= set(sub.choices)
+
+
+@pytest.mark.parametrize("command", ["model", "pull-in", "sweep", "sensitivity", "temperature-stability",
+                                     "design-window"])
+def test_one_set_of_model_options(command):
+    """Every subcommand takes its stiffness options from dynamics._cli (one builder): --extrapolate,
+    --freeze-stiffness-at and a Path-typed --store."""
+    from pathlib import Path
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command").choices[command]
+    opts = {o: a for a in sub._actions for o in a.option_strings}
+    assert {"--extrapolate", "--freeze-stiffness-at", "--store", "--surrogate", "--force-factor"} <= set(opts)
+    assert opts["--store"].type is Path
+
+
+def test_sensitivity_cli_reads_extrapolate_and_frozen_stiffness(capsys):
+    """Out of domain (θ = 2.5°) with --extrapolate; --freeze-stiffness-at changes S."""
+    argv = ["sensitivity", "--vd", "30", "--va", "10", "--rate-points", "3", "--json"]
+    with pytest.warns(UserWarning):
+        assert main([*argv, "--theta", "2.5", "--extrapolate"]) == 0
+    assert json.loads(capsys.readouterr().out)["theta_deg"] == 2.5
+    assert main([*argv, "--theta", "1"]) == 0
+    free = json.loads(capsys.readouterr().out)["S_m_per_rad_s"]
+    assert main([*argv, "--theta", "1", "--freeze-stiffness-at", "0"]) == 0
+    frozen = json.loads(capsys.readouterr().out)["S_m_per_rad_s"]
+    assert frozen != pytest.approx(free, rel=1e-3)

@@ -80,6 +80,9 @@ def test_working_frequency_is_held_at_300K(table1):
     assert table1.Omega[i300] == 1.0
     assert np.allclose(table1.Omega, np.sqrt(table1.K_N_per_m[i300] / table1.K_N_per_m), rtol=1e-14)
     assert np.all(np.diff(table1.Omega) > 0)
+    m = GyroscopeModel(theta_deg=0.0, vd_V=30.0, va_V=10.0)
+    assert np.allclose(table1.Gamma_N_per_m3, [m.with_operating_point(temperature_K=float(t)).Gamma_N_per_m3
+                                               for t in table1.temperature_K], rtol=1e-14)
 
 
 def test_claim23_peak_frequency_varies_less_than_1_percent():
@@ -157,6 +160,16 @@ def test_extrapolating_model_is_analysed_out_of_domain():
         r = temperature_stability(GyroscopeModel(theta_deg=2.5, extrapolate=True), (240.0, 300.0),
                                   omega_z_rad_per_s=[0.0, 25.0, 50.0])
     assert r.success and r.kappa is not None and r.kappa > 0
+
+
+def test_cli_extrapolate_reaches_every_temperature(capsys):
+    """--extrapolate (from the shared dynamics._cli builder) holds for every rebuilt temperature model."""
+    with pytest.warns(UserWarning):
+        code = main(["temperature-stability", "--vd", "30", "--va", "10", "--theta", "2.5", "--extrapolate",
+                     "--t-step", "120", "--json"])
+    assert code == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["theta_deg"] == 2.5 and data["temperature_K"] == [240.0, 300.0, 360.0] and data["kappa"] > 0
 
 
 def test_out_of_domain_temperature_is_a_clear_error(capsys):
