@@ -75,7 +75,7 @@ class StiffnessSurrogate(ABC):
             if not extrapolate:
                 raise OutOfDomainError(f"{outside} is outside the validity domain of surrogate "
                                        f"{self.ref!r} ({self._domain_text()}); pass extrapolate=True "
-                                       "to evaluate anyway.")
+                                       "(--extrapolate on the command line) to evaluate anyway.")
             warnings.warn(f"extrapolating surrogate {self.ref!r}: {outside} is outside "
                           f"{self._domain_text()}", UserWarning, stacklevel=2)
         with np.errstate(over="ignore", invalid="ignore"):
