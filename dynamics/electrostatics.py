@@ -92,7 +92,8 @@ def taylor_relative_error(X: ArrayLike, c5: float, c6: float,
     return (f_taylor(X, taylor_coefficients(c5, c6, order)) - exact) / exact
 
 
-def _odd_even(p: "NondimParams") -> tuple[float, float]:
+def _force_scales(p: "NondimParams") -> tuple[float, float]:
+    """(c1·E, c7·E): scales of the longitudinal (fringe, f-term) and transverse (finger-tip) forces."""
     return p.c1 * p.E, p.c7 * p.E
 
 
@@ -100,7 +101,7 @@ def drive_force(X: ArrayLike, cos_phase: ArrayLike, p: "NondimParams") -> NDArra
     """Exact non-dimensional drive force F_EX(X, cos Ωτ) of eq. (19)."""
     X = np.asarray(X, dtype=float)
     c = np.asarray(cos_phase, dtype=float)
-    c1E, c7E = _odd_even(p)
+    c1E, c7E = _force_scales(p)
     plus = (1.0 + p.beta * c) ** 2
     minus = (1.0 - p.beta * c) ** 2
     return (4.0 * p.c4 * p.beta * p.E * c
@@ -111,7 +112,7 @@ def drive_force(X: ArrayLike, cos_phase: ArrayLike, p: "NondimParams") -> NDArra
 def sense_force(Y: ArrayLike, p: "NondimParams") -> NDArray[np.float64]:
     """Exact non-dimensional sense force F_EY(Y) of eq. (19) (DC bias V_D only)."""
     Y = np.asarray(Y, dtype=float)
-    c1E, c7E = _odd_even(p)
+    c1E, c7E = _force_scales(p)
     return (c1E * (f(Y, p.c5, p.c6) - f(-Y, p.c5, p.c6))
             + c7E * (1.0 / (1.0 - Y) ** 2 - 1.0 / (1.0 + Y) ** 2))
 
@@ -120,7 +121,7 @@ def drive_force_derivative(X: ArrayLike, cos_phase: ArrayLike, p: "NondimParams"
     """∂F_EX/∂X (non-dimensional electrostatic stiffness, negative of a spring constant)."""
     X = np.asarray(X, dtype=float)
     c = np.asarray(cos_phase, dtype=float)
-    c1E, c7E = _odd_even(p)
+    c1E, c7E = _force_scales(p)
     plus = (1.0 + p.beta * c) ** 2
     minus = (1.0 - p.beta * c) ** 2
     return (c1E * (f_derivative(X, p.c5, p.c6) * plus + f_derivative(-X, p.c5, p.c6) * minus)
@@ -130,7 +131,7 @@ def drive_force_derivative(X: ArrayLike, cos_phase: ArrayLike, p: "NondimParams"
 def sense_force_derivative(Y: ArrayLike, p: "NondimParams") -> NDArray[np.float64]:
     """∂F_EY/∂Y (non-dimensional)."""
     Y = np.asarray(Y, dtype=float)
-    c1E, c7E = _odd_even(p)
+    c1E, c7E = _force_scales(p)
     return (c1E * (f_derivative(Y, p.c5, p.c6) + f_derivative(-Y, p.c5, p.c6))
             + 2.0 * c7E * (1.0 / (1.0 - Y) ** 3 + 1.0 / (1.0 + Y) ** 3))
 
@@ -140,7 +141,7 @@ def drive_force_taylor(X: ArrayLike, cos_phase: ArrayLike, p: "NondimParams") ->
     X = np.asarray(X, dtype=float)
     c = np.asarray(cos_phase, dtype=float)
     b = np.asarray(p.b, dtype=float)
-    c1E, c7E = _odd_even(p)
+    c1E, c7E = _force_scales(p)
     even = b[0] + b[2] * X**2 + b[4] * X**4 + b[6] * X**6
     odd = b[1] * X + b[3] * X**3 + b[5] * X**5
     return (4.0 * p.c4 * p.beta * p.E * c + 4.0 * c1E * p.beta * even * c
@@ -152,7 +153,7 @@ def sense_force_taylor(Y: ArrayLike, p: "NondimParams") -> NDArray[np.float64]:
     """Taylor form F_EYT of eq. (24)."""
     Y = np.asarray(Y, dtype=float)
     b = np.asarray(p.b, dtype=float)
-    c1E, c7E = _odd_even(p)
+    c1E, c7E = _force_scales(p)
     return (2.0 * c1E * (b[1] * Y + b[3] * Y**3 + b[5] * Y**5)
             + c7E * (1.0 / (1.0 - Y) ** 2 - 1.0 / (1.0 + Y) ** 2))
 
