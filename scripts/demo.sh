@@ -2,7 +2,7 @@
 # The main job on a fresh machine: set up, run a small FEM campaign of the paper's device, fit the stiffness
 # surrogate, compare it with the published polynomial (Zhang et al. 2022, eq. 16), draw a drive/sense frequency
 # response and write a fast subset of the paper report that compares the new surrogate; then print a headline.
-# Usage: bash scripts/demo.sh [OUT_DIR]   (default: demo-out; about 3 min on 2 cores once installed)
+# Usage: bash scripts/demo.sh [OUT_DIR]   (default: demo-out; about 3 min on 2 cores from a fresh clone, 2 once installed)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-demo-out}

@@ -175,7 +175,7 @@ def add_subcommands(sub: Any) -> None:
                             "computes its sensitivity; the window is where all are in A or B. Points where the "
                             "averaging does not hold are not feasible. Random spot checks then test it.",
                     example="design-window --theta 0 --theta-spread 0.5 --points 6 --json --plot out/window.png",
-                    expected_time="about 40 s at the defaults (8 x 8 grid, 3 x 3 chips); it grows with "
+                    expected_time="about 40-80 s at the defaults (8 x 8 grid, 3 x 3 chips); it grows with "
                                   "--points squared")
     add_model_options(p, vd=False, va=False, temperature=False, omega_z=False,
                       theta_help="nominal inclination θ in degrees")

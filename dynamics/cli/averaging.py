@@ -182,7 +182,7 @@ def add_subcommands(sub: Any) -> None:
                             f"system in V_D; a set ends at pull-in, at the voltage bounds or where the averaging "
                             "stops holding.",
                     example="transition-sets --theta 0 --json --plot out/sets.png",
-                    expected_time="about 7 s per angle")
+                    expected_time="about 7-15 s per angle")
     add_model_options(p, vd=False, va=False)
     p.add_argument("--vd-min", type=number("--vd-min"), default=2.0,
                    help="lowest V_D of the continuation in V, > 0")

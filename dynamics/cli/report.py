@@ -48,7 +48,7 @@ def add_subcommands(sub: Any) -> None:
                             "claims.md / claims.json, values.json and figures.json (with each step's time) to "
                             "--out. Each step is logged on stderr with its time as it runs.",
                     example="report --out out/report --fast",
-                    expected_time="about 4 min for the full report, about 50 s with --fast")
+                    expected_time="about 4-8 min for the full report, 1-2 min with --fast")
     p.add_argument("--out", type=Path, required=True, help="output directory; required")
     add_model_options(p, vd=False, va=False, theta=False, temperature=False, omega_z=False, freeze=False,
                       extrapolate=False)
