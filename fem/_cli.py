@@ -209,3 +209,5 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     except (FemError, OSError) as err:
         parser.exit(1, f"{parser.prog}: error: {err}\n")
+    except KeyboardInterrupt:  # Ctrl-C of a long solve: one line and the shell's 128 + SIGINT, no traceback
+        parser.exit(130, f"{parser.prog}: interrupted\n")

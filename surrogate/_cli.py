@@ -392,3 +392,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (SurrogateError, OSError) as err:
         print(f"{parser.prog}: error: {err}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:  # Ctrl-C: one line and the shell's 128 + SIGINT, no traceback
+        print(f"{parser.prog}: interrupted", file=sys.stderr)
+        return 130

@@ -332,3 +332,27 @@ def test_exit_codes_seen_by_the_shell_and_a_closed_pipe():
         assert err.splitlines()[-1].startswith(start) and "Traceback" not in err, err
     _, err = pipe.communicate(timeout=120)
     assert (pipe.returncode, err) == (0, "")
+
+
+@pytest.mark.parametrize("argv", [
+    ["fem", "-v", "stiffness", "--theta", "0", "--temperature", "300"],
+    ["dynamics", "transition-sets", "--theta", "0"],
+])
+def test_ctrl_c_during_a_long_command_is_one_line_and_exit_130(argv):
+    """SIGINT once the command is working (its first progress line is out): the shell sees 130 = 128 + SIGINT
+    and one line, not a KeyboardInterrupt traceback. Both commands log progress and take seconds, so the
+    signal lands inside the solve, not in the imports."""
+    import signal
+    env = {**os.environ, "PYTHONPATH": str(REPO), "MPLBACKEND": "Agg"}
+    proc = subprocess.Popen([sys.executable, "-m", *argv], cwd=REPO, env=env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        first = proc.stderr.readline()             # the first progress line: the work has started
+        assert first, "the command ended before logging progress"
+        proc.send_signal(signal.SIGINT)
+        rest = proc.stderr.read()
+        assert proc.wait(timeout=60) == 130, rest
+    finally:
+        proc.kill()
+        proc.wait()
+    assert "Traceback" not in rest and rest.splitlines()[-1] == f"{PROGS[argv[0]]}: interrupted", rest
