@@ -149,7 +149,7 @@ def test_taylor_coefficients_match_cauchy_integral():
 
 
 def test_taylor_error_below_paper_bound():
-    # Claim 5 (Fig. 10): analytic sextic stays within 3 % on |X| <= 1 (we get 2.24 %, §(c)19).
+    # Claim 5 (Fig. 10): analytic sextic stays within 3 % on |X| <= 1 (we get 2.24 %; readings.rst, 'Analytic Taylor series, not a fit').
     p = GyroscopeModel().nondim
     err = es.taylor_relative_error(np.linspace(-1, 1, 2001), p.c5, p.c6)
     assert 0.02 < np.max(np.abs(err)) < 0.03

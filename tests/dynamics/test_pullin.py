@@ -1,4 +1,4 @@
-"""Static pull-in (eq. 22): closed-form potential, barrier, and the paper's claims 6-8 of §(d)."""
+"""Static pull-in (eq. 22): closed-form potential, barrier, and the paper's claims 6-8 (docs/theory/claims.rst)."""
 
 from __future__ import annotations
 
@@ -34,7 +34,7 @@ def test_barrier_peak_is_a_maximum_and_literal_plus_sign_has_none():
         assert potential(r.X_p - dx, p) < r.barrier and potential(r.X_p + dx, p) < r.barrier
     assert r.A_p_m == pytest.approx(r.X_p * 30e-6)
     assert r.barrier_J == pytest.approx(r.barrier * m.K_N_per_m * (30e-6) ** 2)
-    # Reading "+c7E/(1∓X)" literally (§(c)8): V rises monotonically on [0, 1), no barrier.
+    # Reading "+c7E/(1∓X)" literally (readings.rst, 'Sign of the tip terms in V_C'): V rises monotonically on [0, 1), no barrier.
     X = np.linspace(0.0, 0.9999, 20001)
     literal = potential(X, p) + 2 * p.c7 * p.E * (1 / (1 - X) + 1 / (1 + X) - 2)
     assert np.all(np.diff(literal) > 0)

@@ -3,7 +3,8 @@
 Claim 24 (Fig. 22): A_s rises 10 % at 360 K and falls 21.5 % at 240 K (Table-1 case). The issue's
 tolerance is 3 percentage points. docs/theory/readings.rst, 'Damping: ξ = 1/Q' decides ξ with the literal N:
 −20.0 % / +9.2 % for ξ = 1/Q, −27.2 % / +26.7 % for ξ = 1/(2Q) (outside). With the project's forcing
-reading (factor 2, §(c)7) the model gives −17.5 % / +10.9 %: 360 K agrees, 240 K is 4 pp short; the
+reading (factor 2, docs/theory/readings.rst, 'Forcing scale') the model gives −17.5 % / +10.9 %: 360 K
+agrees, 240 K is 4 pp short; the
 tests below pin both and show that the 240 K change follows the forcing scale.
 """
 

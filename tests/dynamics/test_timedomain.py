@@ -110,7 +110,8 @@ def test_rk4_matches_dop853_on_large_amplitude_upper_branch():
 
 
 def test_electrostatic_hardening_jump_and_hysteresis():
-    # (V_D, V_A) = (30, 20) V: V_D·V_A = 600 V² is well beyond the ≈294 V² literal-N jump onset (§(c)7)
+    # (V_D, V_A) = (30, 20) V: V_D·V_A = 600 V² is well beyond the ≈294 V² literal-N jump onset
+    # (docs/theory/readings.rst, 'Forcing scale')
     # and, with the literal N, below pull-in on both sweeps.
     m = GyroscopeModel(LITERAL_N, vd_V=30.0, va_V=20.0)
     omega = np.linspace(0.99, 1.06, 36)
@@ -140,13 +141,13 @@ def test_newton_acceleration_matches_plain_marching():
 
 @pytest.fixture(scope="module")
 def pull_in_case():
-    m = GyroscopeModel(LITERAL_N, vd_V=40.0, va_V=40.0)     # the literal-N case of §(c)7
+    m = GyroscopeModel(LITERAL_N, vd_V=40.0, va_V=40.0)     # the literal-N case ('Forcing scale')
     omega = np.linspace(0.98, 1.08, 51)
     return m, omega, frequency_sweep(m, omega, direction="up")
 
 
 def test_pull_in_is_a_terminal_event_of_the_sweep(pull_in_case):
-    # (40, 40) V: the upward sweep pulls in near Ω ≈ 1.05 (§(c)7 found 1.052); the downward one stays
+    # (40, 40) V: the upward sweep pulls in near Ω ≈ 1.05 (the forcing-scale reading found 1.052); the downward one stays
     # on the lower branch.
     m, omega, up = pull_in_case
     assert up.pulled_in and 1.04 < up.pull_in_Omega < 1.06

@@ -1,9 +1,10 @@
-"""The FEM paper-grid campaign against the published polynomial (issue 4, "What it must show").
+"""The FEM paper-grid campaign against the published polynomial.
 
 Fits the committed campaign ``data/campaigns/paper-results`` (θ = −2…2° step 0.08°, T = 240…360 K step
-10 K) in the paper's form and compares with ``zhang2022`` over the whole grid. Tolerances are the issue's:
-K within 3 % and Γ within 5 % (goals 1 % and 2 % are reported, not asserted). The FEM is calibrated only
-as issue 2 allows; nothing here is tuned to the published numbers (the gauge c0 is a choice of units for
+10 K) in the paper's form and compares with ``zhang2022`` over the whole grid. Tolerances: K within 3 %
+and Γ within 5 %, the project's acceptance bounds for the FE reproduction (goals 1 % and 2 % are reported,
+not asserted). The FEM is calibrated only in its two support springs at θ = 0, 300 K
+(docs/theory/flexure.rst); nothing here is tuned to the published numbers (the gauge c0 is a choice of units for
 the two factors and leaves every prediction unchanged).
 """
 
