@@ -10,8 +10,8 @@ round-off) are skipped.
     (cd /tmp/gyrobeam-before && python3 -m venv .venv && .venv/bin/python -m pip install -q -e .)
     .venv/bin/python scripts/compare_outputs.py --before /tmp/gyrobeam-before [--tolerance 1e-9] [--report]
 
-``--report`` also runs the full ``dynamics report`` in both (about 5 min each) and compares its
-``values.json`` and ``claims.json``.
+``--report`` also runs the full ``dynamics report`` in both (4-8 min each) and compares its
+``values.json`` and every claim's verdict.
 
 Exit status 1 when a number differs by more than ``--tolerance`` (relative) or a command fails.
 """
@@ -43,6 +43,7 @@ COMMANDS = [
     "dynamics temperature-stability --vd 30 --va 10 --theta 0 --json",
 ]
 SKIPPED_KEYS = {"wall_s", "residual_norm_N"}
+REPORT = "dynamics report (values.json, claim verdicts)"
 
 
 class Comparison:
@@ -93,9 +94,12 @@ def _python_m(tree: Path, args: list[str], timeout_s: float) -> str:
 
 
 def run_report(tree: Path, out: Path, timeout_s: float) -> dict[str, Any]:
-    """``values.json`` and ``claims.json`` of the full report written by `tree` into `out`."""
+    """The full report written by `tree` into `out`: its ``values.json`` and each claim's verdict (the
+    claims' notes, creation time and commit are prose and provenance, expected to change)."""
     _python_m(tree, ["dynamics", "report", "--out", str(out)], timeout_s)
-    return {name: json.loads((out / f"{name}.json").read_text()) for name in ("values", "claims")}
+    claims = json.loads((out / "claims.json").read_text())["claims"]
+    return {"values": json.loads((out / "values.json").read_text()),
+            "verdicts": {str(c["number"]): c["verdict"] for c in claims}}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -111,15 +115,17 @@ def main(argv: list[str] | None = None) -> int:
     failed = False
     print("| command | numbers compared | max rel. diff | at | keys only before | keys only after |")
     print("|---|---|---|---|---|---|")
-    jobs: list[tuple[str, list[str] | None]] = [(command, command.split()) for command in COMMANDS]
-    if args.report:
-        jobs.append(("dynamics report (values.json, claims.json)", None))
-    tmp = Path(tempfile.mkdtemp(prefix="compare-report-")) if args.report else Path()
-    for command, words in jobs:
+    tmp = Path(tempfile.mkdtemp(prefix="compare-report-")) if args.report else None
+
+    def answer(tree: Path, side: str, command: str) -> Any:
+        if command == REPORT:
+            assert tmp is not None
+            return run_report(tree, tmp / side, 4 * args.timeout)
+        return json.loads(_python_m(tree, command.split(), args.timeout))
+
+    for command in COMMANDS + ([REPORT] if args.report else []):
         try:
-            before, after = (json.loads(_python_m(tree, words, args.timeout)) if words is not None
-                             else run_report(tree, tmp / side, 4 * args.timeout)
-                             for side, tree in (("before", args.before), ("after", args.after)))
+            before, after = answer(args.before, "before", command), answer(args.after, "after", command)
         except (RuntimeError, subprocess.TimeoutExpired, json.JSONDecodeError, OSError) as exc:
             print(f"| `{command}` | failed: {exc} | | | | |")
             failed = True

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import json
 from pathlib import Path
 
 import pytest
@@ -51,3 +52,23 @@ def test_the_cli_exits_1_when_a_checkout_cannot_run_the_commands(tmp_path, capsy
     python.chmod(0o755)
     assert compare_outputs.main(["--before", str(fake), "--after", str(fake), "--timeout", "60"]) == 1
     assert capsys.readouterr().out.count("failed:") == len(compare_outputs.COMMANDS)
+
+
+def _fake_report_tree(root, verdict, note):
+    """A checkout whose "python -m dynamics report --out DIR" writes a values.json and a claims.json."""
+    (root / ".venv" / "bin").mkdir(parents=True)
+    python = root / ".venv" / "bin" / "python"
+    claims = json.dumps({"git_commit": str(root), "claims": [{"number": 1, "verdict": verdict, "note": note}]})
+    python.write_text("#!/bin/sh\nout=$5\nmkdir -p \"$out\"\n"
+                      f"echo '{{\"X_p\": 0.99}}' > \"$out/values.json\"\necho '{claims}' > \"$out/claims.json\"\n")
+    python.chmod(0o755)
+    return root
+
+
+def test_report_comparison_ignores_notes_and_commit_but_not_verdicts(tmp_path):
+    a = compare_outputs.run_report(_fake_report_tree(tmp_path / "a", "agrees", "old words"), tmp_path / "ra", 60)
+    b = compare_outputs.run_report(_fake_report_tree(tmp_path / "b", "agrees", "new words"), tmp_path / "rb", 60)
+    c = _compare(a, b)
+    assert not c.differ and c.worst() == (".values.X_p", 0.0)
+    d = compare_outputs.run_report(_fake_report_tree(tmp_path / "d", "DISAGREES", "old words"), tmp_path / "rd", 60)
+    assert _compare(a, d).differ == [".verdicts.1: 'agrees' vs 'DISAGREES'"]
