@@ -9,13 +9,16 @@ settled drive amplitudes of the up- and down-sweep differ by more than 2 % at so
 whose two folds are closer than two sweep steps cannot show it at this step and is counted as
 unresolved, not as confirmed. Prints one table row per point and the counts.
 
-Run: ``.venv/bin/python scripts/validate_engine.py [--points 50] [--device zhang2022] [--step 0.0025]``
+Run: ``.venv/bin/python scripts/validate_engine.py [--points 50] [--device zhang2022] [--step 0.0025]
+[--include OUT/disagreements.json]`` (the last adds the disagreeing points ``scripts/engine_agreement.py`` found)
 (about 10–40 s per point on the project's 2-core machine).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import sys
 from pathlib import Path
 
@@ -59,7 +62,12 @@ def main() -> int:
     ap.add_argument("--surrogate", default="zhang2022", help="stiffness surrogate fitted for the device")
     ap.add_argument("--step", type=float, default=0.0025, help="Ω step of the RK4 sweeps (default 0.0025)")
     ap.add_argument("--seed", type=int, default=7)
+    ap.add_argument("--store", default=None, help="surrogate store holding --surrogate")
+    ap.add_argument("--include", type=Path, default=None,
+                    help="disagreements.json of scripts/engine_agreement.py: its points are checked too")
     args = ap.parse_args()
+    if args.store:
+        os.environ["GYROBEAM_STORE"] = args.store
     model = GyroscopeModel(GyroscopeParameters.from_device(args.device), args.surrogate)
     vr = voltage_range(model)
     rng = np.random.default_rng(args.seed)
@@ -67,6 +75,12 @@ def main() -> int:
     th, T = rng.uniform(*vr.theta_deg, n), rng.uniform(*vr.temperature_K, n)
     lv = (np.log(vr.lo_V), np.log(vr.hi_V))
     vd, va = np.exp(rng.uniform(*lv, n)), np.exp(rng.uniform(*lv, n))
+    if args.include is not None:
+        extra = json.loads(args.include.read_text())["points"]
+        vd, va, th, T = (np.concatenate([a, [p[key] for p in extra]])
+                         for a, key in ((vd, "vd_V"), (va, "va_V"), (th, "theta_deg"), (T, "temperature_K")))
+        print(f"{len(extra)} disagreeing points from {args.include} added to the {n} random ones")
+        n += len(extra)
     res = classify_regions(model, vd_V=vd, va_V=va, theta_deg=th, temperature_K=T)
     lo, hi = max(REGION_WINDOW[0], 0.95), min(REGION_WINDOW[1], 1.15)
     omega = np.arange(lo, hi + 0.5 * args.step, args.step)

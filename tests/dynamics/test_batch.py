@@ -4,7 +4,10 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import math
+import multiprocessing
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -153,67 +156,46 @@ def device_model(name: str) -> GyroscopeModel:
     return GyroscopeModel(GyroscopeParameters.from_device(name), Soi50Stiffness())
 
 
-def random_points(model: GyroscopeModel, n: int, seed: int):
-    """θ and T uniform over the device's process ranges, V_D and V_A log-uniform over its valid range."""
-    from dynamics.batch.ranges import voltage_range
-
-    vr = voltage_range(model)
-    rng = np.random.default_rng(seed)
-    log_v = (np.log(vr.lo_V), np.log(vr.hi_V))
-    return (np.exp(rng.uniform(*log_v, n)), np.exp(rng.uniform(*log_v, n)), rng.uniform(*vr.theta_deg, n),
-            rng.uniform(*vr.temperature_K, n))
+_spec = importlib.util.spec_from_file_location(
+    "engine_agreement", Path(__file__).resolve().parents[2] / "scripts" / "engine_agreement.py")
+engine_agreement = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(engine_agreement)
+_POOL_MODEL: GyroscopeModel | None = None
 
 
-def oracle_region(model: GyroscopeModel, vd: float, va: float, th: float, T: float) -> str:
-    from dynamics.averaging.validity import averaging_problem
-
-    m = model.with_operating_point(vd_V=vd, va_V=va, theta_deg=th, temperature_K=T)
-    return "-" if averaging_problem(m) is not None else classify_region(m).region
-
-
-def boundary_distance_V(model, vd, va, th, T, engine_region, reach=0.05):
-    """Distance [V] from (vd, va) to where the oracle's region becomes the engine's, by bisection along the
-    four axis directions (inf if not within `reach`)."""
-    best = math.inf
-    for dvd, dva in ((reach, 0), (-reach, 0), (0, reach), (0, -reach)):
-        if oracle_region(model, vd + dvd, va + dva, th, T) != engine_region:
-            continue
-        lo, hi = 0.0, 1.0                 # oracle differs from the engine at lo, agrees at hi
-        for _ in range(8):
-            mid = 0.5 * (lo + hi)
-            if oracle_region(model, vd + mid * dvd, va + mid * dva, th, T) == engine_region:
-                hi = mid
-            else:
-                lo = mid
-        best = min(best, hi * reach)
-    return best
+def _oracle_job(point):
+    return engine_agreement.oracle(_POOL_MODEL, *point)[0]
 
 
 def check_agreement(name: str, n: int, seed: int) -> None:
+    """The engine's region against classify_region's at `n` random points (the oracle on two forked
+    processes); a disagreement must lie within 0.05 V of a boundary of the oracle's map (bisection)."""
+    global _POOL_MODEL
     model = device_model(name)
-    vd, va, th, T = random_points(model, n, seed)
+    vd, va, th, T = engine_agreement.random_points(model, n, seed)
     r = classify_regions(model, vd_V=vd, va_V=va, theta_deg=th, temperature_K=T)
-    far = []
-    n_dis = 0
-    for k in range(n):
-        o = oracle_region(model, vd[k], va[k], th[k], T[k])
-        if o != r.region[k]:
-            n_dis += 1
-            d = boundary_distance_V(model, vd[k], va[k], th[k], T[k], r.region[k])
-            if not d <= 0.05:
-                far.append((vd[k], va[k], th[k], T[k], r.region[k], o))
+    _POOL_MODEL = model
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        oracle = pool.map(_oracle_job, list(zip(vd, va, th, T)), chunksize=8)
+    far, n_dis = [], 0
+    for k in np.flatnonzero(np.array(oracle) != r.region):
+        n_dis += 1
+        d = engine_agreement.boundary_distance_V(model, vd[k], va[k], th[k], T[k], str(r.region[k]))
+        if not d <= engine_agreement.BOUNDARY_REACH_V:
+            far.append((vd[k], va[k], th[k], T[k], r.region[k], oracle[k]))
     assert far == [], f"{name}: disagreements farther than 0.05 V from a region boundary: {far}"
-    assert n_dis <= max(1, n // 100), f"{name}: {n_dis} of {n} points disagree"
+    assert n_dis <= n // 1000, f"{name}: {n_dis} of {n} points disagree (the bound is 0.1 %, rounded down)"
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)
 @pytest.mark.parametrize("name", ["zhang2022", "soi50"])
 def test_agrees_with_the_continuation_on_random_points(name):
-    """100 random points per device: every region equals classify_region's, or the point lies within
-    0.05 V of a boundary of the continuation's map (the oracle follows every jump in slow time with
-    scipy, 0.3–30 s a point, so the fast suite has none; scripts/validate_engine.py and
-    benchmarks/bench_population.py compare more)."""
-    check_agreement(name, 100, seed=2026)
+    """500 random points per device: the regions agree at >= 99.9 % of them (so at none of the 500 may
+    they differ), and a disagreement would have to lie within 0.05 V of a boundary of the continuation's
+    map. The oracle follows every jump in slow time with scipy, 0.1-2 s a point, so the fast suite has
+    none; scripts/engine_agreement.py runs 10^4 points."""
+    check_agreement(name, 500, seed=2026)
 
 
 # ---------------------------------------------------------------------------------------------------
