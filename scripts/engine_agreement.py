@@ -47,12 +47,14 @@ _MODEL: GyroscopeModel | None = None
 
 
 def random_points(model: GyroscopeModel, n: int, seed: int) -> tuple[np.ndarray, ...]:
-    """(V_D, V_A, θ, T) arrays of `n` points: θ, T uniform over the process ranges, voltages log-uniform."""
+    """(V_D, V_A, θ, T) arrays of `n` points: θ, T uniform over the process ranges, voltages log-uniform; the
+    first k points do not depend on `n`, so a run stopped early is a smaller run of the same points."""
     vr = voltage_range(model)
-    rng = np.random.default_rng(seed)
-    log_v = (np.log(vr.lo_V), np.log(vr.hi_V))
-    return (np.exp(rng.uniform(*log_v, n)), np.exp(rng.uniform(*log_v, n)), rng.uniform(*vr.theta_deg, n),
-            rng.uniform(*vr.temperature_K, n))
+    u = np.random.default_rng(seed).uniform(size=(n, 4))      # row k is the same point for every n >= k
+    lo, hi = np.array([np.log(vr.lo_V), np.log(vr.lo_V), vr.theta_deg[0], vr.temperature_K[0]]), \
+        np.array([np.log(vr.hi_V), np.log(vr.hi_V), vr.theta_deg[1], vr.temperature_K[1]])
+    x = lo + u * (hi - lo)
+    return np.exp(x[:, 0]), np.exp(x[:, 1]), x[:, 2], x[:, 3]
 
 
 def oracle(model: GyroscopeModel, vd: float, va: float, th: float, T: float) -> tuple[str, float, float]:
@@ -141,7 +143,7 @@ def main() -> int:
     print(f"device {args.device}, surrogate {model.stiffness_ref}, seed {args.seed}: {n} points; engine "
           f"{t_engine:.2f} s ({1e6 * t_engine / n:.1f} us per point)", flush=True)
     header = ["k", "oracle_region", "up_jump_Omega", "down_jump_Omega", "seconds"]
-    run = {"device": args.device, "surrogate": model.stiffness_ref, "seed": args.seed, "points": n}
+    run = {"device": args.device, "surrogate": model.stiffness_ref, "seed": args.seed}   # not n: points are prefix-stable
     run_file = args.out / "run.json"
     if run_file.exists() and json.loads(run_file.read_text()) != run:
         raise SystemExit(f"{args.out} holds another run ({run_file.read_text().strip()}); use a new --out.")
@@ -166,7 +168,7 @@ def main() -> int:
                     print(f"\r  {i}/{len(todo)} oracle points, {el:.0f} s, ETA {el / i * (len(todo) - i):.0f} s",
                           end="", flush=True)
     print()
-    oracle_region = np.array([done[k][0] for k in range(n)])
+    oracle_region = np.array([done[k][0] for k in range(n)])      # every k < n is on record by now
     agree = oracle_region == res.region
     print(f"agreement: {int(agree.sum())}/{n} = {100 * agree.mean():.3f} % (goal >= 99.9 %)")
     for name, eng, col in (("up", res.up_jump_Omega, 1), ("down", res.down_jump_Omega, 2)):
