@@ -13,15 +13,16 @@ import math
 from typing import Any, Callable
 
 import numpy as np
+from numpy.typing import NDArray
 
 from dynamics.analysis.design_window import classify_chip
 from dynamics.analysis.sensitivity import sensitivity
 from dynamics.analysis.temperature import temperature_stability
+from dynamics.batch.engine import classify_regions
 from dynamics.core.electrostatics import taylor_relative_error
 from dynamics.core.model import GyroscopeModel
 from dynamics.core.pullin import static_pull_in
 from dynamics.core.stiffness import StiffnessProvider
-from dynamics.numerics import bisect
 from dynamics.report.cases import (FIG11_REGION_CASES, FIG14_POINTS, FIG16_CASES, TABLE1, TABLE1_OPERATING_POINT,
                                    TABLE2, THETAS_DEG, angle_key, pair_key)
 from dynamics.report.study import Study, peak
@@ -33,6 +34,8 @@ from dynamics.timedomain.sweep import frequency_sweep
 __all__ = ["COMPUTATIONS", "FIGURE_NEEDS"]
 
 log = logging.getLogger(__name__)
+
+Array = NDArray[np.float64]
 
 def _stiffness_values(st: Study) -> StiffnessChecks:
     s = st.stiffness
@@ -140,23 +143,31 @@ def _region_values(st: Study) -> RegionChecks:
 
 
 def _ray_thresholds(st: Study) -> RayThresholds:
-    """First V (V_A = V_D) leaving A ∪ B, and the jump onset (leaving A), per θ, by bisection."""
-    def first(th: float, bad: Callable[[str], bool], lo: float, hi: float, tol: float) -> float:
-        if not bad(st.region(hi, hi, th)):
-            return hi
-        def inside(v: float) -> bool:
-            return not bad(st.region(v, v, th))
+    """Per θ of the study, the first V on the ray V_A = V_D = V leaving A ∪ B (in 10–60 V) and leaving A (the
+    jump onset, in 5–30 V): bisection of every θ and both thresholds at once on the batched engine
+    (`hi` where the ray never leaves; the region at `lo` is taken as good)."""
+    th = np.tile(np.asarray(THETAS_DEG, dtype=float), 2)
+    n = len(THETAS_DEG)
+    lo = np.repeat([10.0, 5.0], n)
+    hi = np.repeat([60.0, 30.0], n)
+    # the onsets at θ = −1 and 0 differ by only ≈ 0.15 V (docs/theory/readings.rst, 'Forcing scale'), hence 0.05 V
+    tol = np.repeat([0.2 if st.fast else 0.05, 0.05], n)
+    feasible_set = np.repeat([True, False], n)          # A ∪ B for the threshold, A alone for the onset
+    model = st.model()
 
-        lo, hi = bisect(inside, lo, hi, tol)
-        return 0.5 * (lo + hi)
+    def is_bad(v: Array) -> NDArray[np.bool_]:
+        r = classify_regions(model, vd_V=v, va_V=v, theta_deg=th).region
+        return np.where(feasible_set, ~np.isin(r, ("A", "B")), r != "A")
 
-    thr, onset = {}, {}
-    for k, th in enumerate(THETAS_DEG, 1):
-        log.info("report: feasible thresholds at theta = %g deg (%d/%d)", th, k, len(THETAS_DEG))
-        # the onsets at θ = −1 and 0 differ by only ≈ 0.15 V (docs/theory/readings.rst, 'Forcing scale'), hence 0.05 V
-        thr[angle_key(th)] = first(th, lambda r: r not in ("A", "B"), 10.0, 60.0, 0.2 if st.fast else 0.05)
-        onset[angle_key(th)] = first(th, lambda r: r != "A", 5.0, 30.0, 0.05)
-    return RayThresholds(feasible_threshold_V=thr, jump_onset_V=onset)
+    leaves = is_bad(hi)
+    while np.any(hi - lo > tol):
+        mid = np.where(hi - lo > tol, 0.5 * (lo + hi), lo)
+        b = is_bad(mid) & (hi - lo > tol)
+        lo, hi = np.where(b, lo, mid), np.where(b, mid, hi)
+    v = np.where(leaves, 0.5 * (lo + hi), hi)
+    keys = [angle_key(t) for t in THETAS_DEG]
+    return RayThresholds(feasible_threshold_V=dict(zip(keys, v[:n].tolist())),
+                         jump_onset_V=dict(zip(keys, v[n:].tolist())))
 
 
 def _table2_values(st: Study) -> Table2Peaks:
