@@ -157,6 +157,11 @@ _FRESH_TANGENT_RESIDUAL = 1e6
 """A predicted state whose residual exceeds this many times the tolerance (the first steps of a path,
 where the extrapolation has too few points) gets a new tangent at once, before any iteration."""
 
+_NEAR_TOLERANCE = 10.0
+"""An iteration that does not shrink the residual enough while it is within this many times the tolerance
+keeps the factorised tangent for one more Broyden iteration (there, one more cheap iteration usually
+converges; a second such iteration in a row renews the tangent)."""
+
 _MAX_BROYDEN_UPDATES = 40
 """Broyden updates kept on one factorised tangent before it is renewed (each costs two dot products per
 iteration)."""
@@ -223,12 +228,18 @@ def _topology(length_m: float, divisions: MeshDivisions, axial: str, series: boo
     if series:  # the series spring's far end is the prescribed dof
         springs.append(Spring(lateral_master, n, 1.0))
         n += 1
-    # free dofs ordered along the beam axis (masters and the spring dof sit at x = L): banded tangent
-    x_of_reduced = np.full(n - 1, length_m)
+    # Free dofs ordered along the beam axis, and within a cross-section layer by depth z, then width y
+    # (the masters and the spring dof last, at x = L): a banded tangent whose half-bandwidth is about one
+    # element layer plus one element's share of the next (188 instead of 236 by x alone on the default
+    # mesh; the factorisation's cost goes as its square). Rounded keys keep each layer together, and the
+    # order is the same at every θ (θ scales y at each z).
+    sort_key = np.full((3, n - 1), np.inf)
     free = (index >= 0) & (index < n - 1)
-    x_of_reduced[index[free]] = np.repeat(x, 3)[free]
+    for row, coordinate in enumerate((0, 2, 1)):
+        sort_key[row, index[free]] = np.repeat(np.round(data.dof_locations[:, coordinate] / length_m, 9), 3)[free]
+    sort_key[:, len(interior):] = np.inf  # the masters and the spring dof
     assembler = ReducedAssembler(data.vector_dofs, data.matrix_rows, data.matrix_cols, index, n, springs,
-                                 band_order=np.argsort(x_of_reduced, kind="stable"))
+                                 band_order=np.lexsort(sort_key[::-1]))
     mirror_index, mirror_sign = _lateral_mirror(data, index, n, length_m)
     topology = _Topology(face, axial_master, lateral_master, index, n, assembler, mirror_index, mirror_sign)
     if len(_TOPOLOGIES) > 16:
@@ -365,11 +376,13 @@ class BeamModel:
             or None. Full: a new tangent every iteration. Modified: the good Broyden update H ← (I + u sᵀ) H
             of the last factorised tangent's inverse (one back-substitution per iteration; the updates are
             kept across steps), and a new tangent when an iteration shrinks the residual by less than
-            `refactor_ratio` or `_MAX_BROYDEN_UPDATES` updates are stored."""
+            `refactor_ratio` (twice in a row within `_NEAR_TOLERANCE` of the tolerance) or
+            `_MAX_BROYDEN_UPDATES` updates are stored."""
             nonlocal lu, k_fp
             if not modified or res > _FRESH_TANGENT_RESIDUAL * (newton.rtol * scale + newton.atol_N):
                 lu, k_fp = factorised_tangent(q)
             dq = -inverse(r[:p])
+            stalled = False
             for it in range(1, newton.max_iterations + 1):
                 if not np.all(np.isfinite(dq)):
                     return None
@@ -381,9 +394,13 @@ class BeamModel:
                     return None
                 if ok:
                     return q, r, scale, it, res
-                if not modified or res > newton.refactor_ratio * previous or len(updates) >= _MAX_BROYDEN_UPDATES:
+                tolerance = newton.rtol * scale + newton.atol_N
+                stalled, stalled_before = res > newton.refactor_ratio * previous, stalled
+                if (not modified or len(updates) >= _MAX_BROYDEN_UPDATES
+                        or (stalled and (stalled_before or res > _NEAR_TOLERANCE * tolerance))):
                     lu, k_fp = factorised_tangent(q)
                     dq = -lu.solve(r[:p])
+                    stalled = False
                 else:
                     a = -inverse(r[:p])
                     u = a / (dq @ dq - dq @ a)

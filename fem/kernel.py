@@ -8,8 +8,11 @@ shape-function gradients ``∂_J N_a`` and weights ``w`` (= det J · Gauss weigh
     K_e[a,b,i,k]  = Σ_q w [ λ g_ai g_bk + μ g_bi g_ak + μ (∇N_a·∇N_b)(F Fᵀ)_ik + δ_ik ∇N_a·S∇N_b ]
 
 with g_ai = (F ∇N_a)_i; the first three terms are the material tangent, the last the geometric one.
-Everything is batched matrix products over (element, quadrature point), in chunks of elements so
-the temporaries stay in cache. Element matrices are returned in the layout (e, a, b, i, k); the
+The tangent is batched matrix products over (element, quadrature point), in chunks of elements so
+the temporaries stay in cache. The residual alone (a Newton iteration's cost) works on whole meshes
+with the 3×3 fields stored component-major, (i, J, point): F and P come from one batched product
+each with the gradients in the layout ``dN_Jq`` / ``wdN_Jq``, and the 3×3 algebra in between is a few
+vector operations over all points (about 4× faster than batched 3×3 matrix products). Element matrices are returned in the layout (e, a, b, i, k); the
 matching global row/column dofs are `ElementData.matrix_rows` / `matrix_cols`.
 
 Anisotropic St. Venant–Kirchhoff (`svk_anisotropic_residual_and_tangent`), with a general stiffness
@@ -54,6 +57,8 @@ class ElementData:
     wdN_T: NDArray[np.float64]  # (n_el, 20, n_qp·3): w ∂_J N_a, columns (q, J)
     dN_T: NDArray[np.float64]  # (n_el, n_qp, 3, 20): ∂_J N_a transposed
     wD_T: NDArray[np.float64]  # (n_el, 400, n_qp): w ∇N_a·∇N_b, rows (a, b)
+    dN_Jq: NDArray[np.float64]  # (n_el, 20, 3·n_qp): ∂_J N_a, columns (J, q)
+    wdN_Jq: NDArray[np.float64]  # (n_el, 3·n_qp, 20): w ∂_J N_a, rows (J, q)
 
     @property
     def n_nodes(self) -> int:
@@ -92,6 +97,8 @@ def element_data(mesh: MeshHex) -> ElementData:
         wdN_T=np.ascontiguousarray(wdN.transpose(0, 2, 1, 3).reshape(n_el, 20, 3 * n_qp)),
         dN_T=np.ascontiguousarray(dN.transpose(0, 1, 3, 2)),
         wD_T=np.ascontiguousarray((wdN @ dN.transpose(0, 1, 3, 2)).reshape(n_el, n_qp, 400).transpose(0, 2, 1)),
+        dN_Jq=np.ascontiguousarray(dN.transpose(0, 2, 3, 1).reshape(n_el, 20, 3 * n_qp)),
+        wdN_Jq=np.ascontiguousarray(wdN.transpose(0, 3, 1, 2).reshape(n_el, 3 * n_qp, 20)),
     )
 
 
@@ -116,13 +123,35 @@ def _stress(dN, u_el, lam, mu, eps_th):
     return F, S
 
 
+def _deformation_gradient_fields(data: ElementData, u_el: NDArray[np.float64]) -> NDArray[np.float64]:
+    """F = I + Σ_a u_a ⊗ ∇N_a at every point of the mesh, component-major (3, 3, n_el·n_qp)."""
+    n_el, n_qp = data.weight.shape
+    H = (u_el.transpose(0, 2, 1) @ data.dN_Jq).reshape(n_el, 3, 3, n_qp)  # (e, i, J, q)
+    F = np.ascontiguousarray(H.transpose(1, 2, 0, 3)).reshape(3, 3, n_el * n_qp)
+    F[0, 0] += 1.0
+    F[1, 1] += 1.0
+    F[2, 2] += 1.0
+    return F
+
+
+def _nodal_forces(data: ElementData, F: NDArray[np.float64], S: NDArray[np.float64]) -> NDArray[np.float64]:
+    """f[e, (a, i)] = Σ_qJ w P_iJ ∂_J N_a with P = F S, both component-major (3, 3, n_el·n_qp)."""
+    n_el, n_qp = data.weight.shape
+    P = np.einsum("iKn,KJn->iJn", F, S).reshape(3, 3, n_el, n_qp).transpose(2, 0, 1, 3)
+    return (P.reshape(n_el, 3, 3 * n_qp) @ data.wdN_Jq).transpose(0, 2, 1).reshape(n_el, 60)
+
+
 def svk_residual(data: ElementData, u_el: NDArray[np.float64], lam: float, mu: float,
                  eps_th: float = 0.0) -> NDArray[np.float64]:
     """Element internal-force vectors (n_el, 60), local order (a, i), in N."""
-    n_el, n_qp = data.weight.shape
-    F, S = _stress(data.dN, u_el, lam, mu, eps_th)
-    P = F @ S  # (e, q, i, J)
-    return (data.wdN_T @ P.transpose(0, 1, 3, 2).reshape(n_el, 3 * n_qp, 3)).reshape(n_el, 60)
+    F = _deformation_gradient_fields(data, u_el)
+    C = np.einsum("kIn,kJn->IJn", F, F)
+    S = mu * C  # S = λ tr(E) I + 2μ E with E = ½(C − I) − ε_th I
+    diag = lam * (0.5 * (C[0, 0] + C[1, 1] + C[2, 2]) - 1.5 - 3.0 * eps_th) - mu * (1.0 + 2.0 * eps_th)
+    S[0, 0] += diag
+    S[1, 1] += diag
+    S[2, 2] += diag
+    return _nodal_forces(data, F, S)
 
 
 def svk_residual_and_tangent(data: ElementData, u_el: NDArray[np.float64], lam: float, mu: float,
@@ -174,10 +203,14 @@ def _anisotropic_stress(dN, u_el, C99, eps_th):
 def svk_anisotropic_residual(data: ElementData, u_el: NDArray[np.float64], stiffness_voigt_Pa: ArrayLike,
                              eps_th: float = 0.0) -> NDArray[np.float64]:
     """Element internal-force vectors (n_el, 60), local order (a, i), in N, for a 6×6 Voigt stiffness in Pa."""
-    n_el, n_qp = data.weight.shape
-    F, S = _anisotropic_stress(data.dN, u_el, voigt_to_tensor(stiffness_voigt_Pa).reshape(9, 9), eps_th)
-    P = F @ S
-    return (data.wdN_T @ P.transpose(0, 1, 3, 2).reshape(n_el, 3 * n_qp, 3)).reshape(n_el, 60)
+    F = _deformation_gradient_fields(data, u_el)
+    E = 0.5 * np.einsum("kIn,kJn->IJn", F, F)
+    diag = 0.5 + eps_th
+    E[0, 0] -= diag
+    E[1, 1] -= diag
+    E[2, 2] -= diag
+    C99 = voigt_to_tensor(stiffness_voigt_Pa).reshape(9, 9)  # symmetric (major symmetry)
+    return _nodal_forces(data, F, (C99 @ E.reshape(9, -1)).reshape(E.shape))
 
 
 def svk_anisotropic_residual_and_tangent(data: ElementData, u_el: NDArray[np.float64], stiffness_voigt_Pa: ArrayLike,
