@@ -39,6 +39,7 @@ def main(argv=None) -> int:
     rng = np.random.default_rng(20221569)
     cases = [(float(rng.uniform(thetas[0], thetas[-1])), float(rng.uniform(temperatures[0], temperatures[-1])))
              for _ in range(args.runs)]
+    print(f"load average before: {os.getloadavg()[0]:.2f} (1 min), OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}")
     walls = {m: [] for m in METHODS}
     results = {m: [] for m in METHODS}
     for theta, T in cases:
@@ -64,6 +65,7 @@ def main(argv=None) -> int:
     print(f"median tangent factorisations per curve: full {np.median([r.tangent_factorisations for r in results['full']]):.0f}, "
           f"modified {np.median([r.tangent_factorisations for r in results['modified']]):.0f}")
     print(f"largest relative difference modified vs full: K {dK:.2e}, Gamma {dG:.2e}")
+    print(f"load average after: {os.getloadavg()[0]:.2f} (1 min)")
     return 0
 
 

@@ -80,9 +80,10 @@ class NewtonSettings:
       path (a polynomial through up to `_PREDICTOR_POINTS` of them, with the mirror images y → −y of
       the first ones at −x when the path starts at 0); the iterations reuse the last factorised
       tangent, across steps too, with good Broyden updates of its inverse. A new tangent is assembled
-      and factorised only when an iteration shrinks the residual by less than ``refactor_ratio``, or
-      at once when the predicted residual is far above the tolerance (the first steps). An iteration
-      costs one residual and one back-substitution, about a ninth of a tangent and its factorisation.
+      and factorised only when an iteration shrinks the residual by less than ``refactor_ratio``
+      (twice in a row within `_NEAR_TOLERANCE` times the tolerance), or at once when the predicted
+      residual is far above the tolerance (the first steps). An iteration costs one residual and one
+      back-substitution, about a fifteenth of a tangent and its factorisation (docs/theory/fem.rst).
     * ``"full"``: the increment through the last tangent as predictor and a new tangent at every
       iteration (the reference the modified method is measured against in
       ``benchmarks/bench_fem_flexure.py``).
