@@ -5,8 +5,8 @@ The device extends zhang2022 with process ranges for the edge shift and the devi
 campaign is E-scaling (one FE solve per design point gives all its temperatures), written to a
 temporary directory. The script prints the campaign's wall time, curves (FE solves) per second, the
 wall time per curve times the workers against the median serial curve (1.0 is perfect scaling), the
-CPU time per solve the cases record, and the load average before and after (the machine's other
-work inflates every time here; compare the ratios).
+CPU time per solve the cases record with the time the solves alone would take on idle cores, and the
+load average before and after (the machine's other work inflates every wall time here).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_fem_design.py [--samples 256] [--workers 2]
 """
@@ -108,7 +108,10 @@ def main(argv=None) -> int:
           f"(before {serial_before:.3f} s, after {serial_after:.3f} s)")
     print(f"wall per curve x workers / serial curve: {per_curve * args.workers / serial:.2f} "
           f"(1.00 = perfect scaling; {per_curve:.3f} s wall per curve)")
-    print(f"CPU time per solve recorded by the cases: median {statistics.median(cpu):.3f} s")
+    cpu_solve = statistics.median(cpu)
+    idle = cpu_solve * summary.solves / args.workers
+    print(f"CPU time per solve recorded by the cases: median {cpu_solve:.3f} s; the solves alone on "
+          f"{args.workers} otherwise idle cores (load-independent estimate): {idle:.0f} s = {idle / 60:.2f} min")
     print(f"load average after: {os.getloadavg()[0]:.2f} (1 min)")
     return 0
 
