@@ -1,4 +1,5 @@
-"""The installed ``gyrobeam`` command: ``gyrobeam fem|surrogate|dynamics ...`` runs that package's command line.
+"""The installed ``gyrobeam`` command: ``gyrobeam fem|surrogate|dynamics ...`` runs that package's command line,
+and ``gyrobeam serve`` the HTTP service built on all of them (:mod:`gyrobeam.service`).
 
 ``gyrobeam fem stiffness ...`` is ``python -m fem stiffness ...`` (the same parser, exit status and help,
 with ``gyrobeam fem`` as the program name); ``python -m gyrobeam ...`` works too. This module sits on top
@@ -22,6 +23,8 @@ COMMANDS = {
     "surrogate": ("surrogate._cli", "versioned stiffness surrogates K(theta, T): fit, list, show, eval, compare, "
                                     "serve, keygen, sign, verify"),
     "dynamics": ("dynamics.cli", "nonlinear gyroscope dynamics: model, pull-in, sweep, response, region, ..., report"),
+    "serve": ("gyrobeam.serve", "the HTTP service: the surrogates' stiffness endpoints and the dynamics ones "
+                                "(/v1/regions, /v1/yield); see /docs"),
 }
 _USAGE = "usage: gyrobeam [-h] [--version] {" + ",".join(COMMANDS) + "} ..."
 

@@ -244,8 +244,18 @@ def _plots(args: argparse.Namespace, surrogate: Any, reference: Any) -> list[Pat
 
 
 def _serve(args: argparse.Namespace) -> int:
+    print(f"{PROG} serve: the stiffness endpoints only; 'gyrobeam serve' (same options) adds the dynamics "
+          "endpoints /v1/regions and /v1/yield", file=sys.stderr)
+    return serve_from_args(args)
+
+
+def serve_from_args(args: argparse.Namespace, app_factory: str | None = None, prepare: Any = None) -> int:
+    """Run the service the options of :func:`add_serve_options` describe, until SIGINT/SIGTERM (status 0).
+    `app_factory` (``module:function``) builds each process's application (default the surrogate
+    service's); `prepare(settings, limits)`, if given, checks the caller's own options once the limits are
+    known, before the port is bound."""
     from surrogate.limits import Limits, connection_cap
-    from surrogate.server import bind, serve
+    from surrogate.server import APP_FACTORY, bind, serve
     from surrogate.service import ServiceSettings
 
     user = SurrogateStore(args.store)
@@ -258,6 +268,8 @@ def _serve(args: argparse.Namespace) -> int:
     backlog = args.backlog
     limits = Limits(max_connections=connection_cap(args.max_connections), backlog=backlog,
                     request_timeout_s=args.request_timeout, response_timeout_s=args.response_timeout)
+    if prepare is not None:
+        prepare(settings, limits)
     sock = bind(args.host, args.port, backlog)
     host, port = sock.getsockname()[:2]
     shown_host = f"[{host}]" if ":" in host else host
@@ -265,7 +277,7 @@ def _serve(args: argparse.Namespace) -> int:
           f"at most {limits.max_connections} connections each, backlog {backlog}, on http://{shown_host}:{port}",
           flush=True)
     serve(settings, sock, limits, workers=args.workers, access_log=not args.no_access_log,
-          max_restarts=args.max_restarts)
+          max_restarts=args.max_restarts, app_factory=app_factory or APP_FACTORY)
     return 0
 
 
@@ -311,14 +323,10 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
                                                              f"{PROG} {example}")
         if ref:
             p.add_argument("ref", help="NAME[@VERSION] (VERSION: N, vNNNN or latest), or zhang2022")
-        p.add_argument("--store", type=Path, default=None, help=_STORE_HELP)
         if trust:
-            p.add_argument("--require-signed", action="store_true",
-                           help="refuse user-store versions not signed by a --trust key (default "
-                                "$GYROBEAM_REQUIRE_SIGNED=1)")
-            p.add_argument("--trust", type=Path, action="append", default=[], metavar="KEY.pub",
-                           help="Ed25519 public key whose signatures are accepted (repeatable; default "
-                                "$GYROBEAM_TRUSTED_KEYS)")
+            add_store_options(p)
+        else:
+            p.add_argument("--store", type=Path, default=None, help=_STORE_HELP)
         p.set_defaults(func=func)
         return p
 
@@ -375,11 +383,48 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
                    help="allow grid points outside a domain (default: refuse)")
     p.add_argument("--json", action="store_true", help="print one JSON object (default: a table)")
 
+    p = add("serve", _serve, "serve the surrogates as a read-only JSON HTTP API (FastAPI on uvicorn; see /docs and "
+                             "/openapi.json; stop with Ctrl-C); 'gyrobeam serve' adds the dynamics endpoints",
+            "serve --host 127.0.0.1 --port 8750", trust=True)
+    add_serve_options(p)
+
+    p = sub.add_parser("keygen", help="write a new Ed25519 key pair KEY (private, mode 0600) and KEY.pub",
+                       description="Write a new Ed25519 key pair for signing surrogate versions: KEY (PKCS#8 PEM, "
+                                   "mode 0600, keep it secret) and KEY.pub (give it to whoever verifies). The same "
+                                   "files come from: openssl genpkey -algorithm ed25519 -out KEY && openssl pkey -in "
+                                   "KEY -pubout -out KEY.pub. Example: python -m surrogate keygen --out team.key")
+    p.add_argument("--out", type=output_file, required=True, metavar="KEY", help="private key file to create")
+    p.add_argument("--json", action="store_true", help="print the two paths as JSON (default: one per line)")
+    p.set_defaults(func=_keygen)
+
+    p = add("sign", _sign, "sign a user-store version with an Ed25519 private key (adds its SIGNATURES line)",
+            "sign my-fit@1 --key team.key --store out/store", ref=True)
+    p.add_argument("--key", type=Path, required=True, metavar="KEY", help="private key (from keygen)")
+
+    p = add("verify", _verify, "check a user-store version's signature against trusted public keys",
+            "verify my-fit@1 --trust team.key.pub --store out/store", ref=True)
+    p.add_argument("--trust", type=Path, action="append", required=True, metavar="KEY.pub",
+                   help="trusted Ed25519 public key (repeatable)")
+    return parser
+
+
+def add_store_options(p: argparse.ArgumentParser) -> None:
+    """``--store``, ``--require-signed`` and ``--trust``: the user store and its signature policy."""
+    p.add_argument("--store", type=Path, default=None, help=_STORE_HELP)
+    p.add_argument("--require-signed", action="store_true",
+                   help="refuse user-store versions not signed by a --trust key (default "
+                        "$GYROBEAM_REQUIRE_SIGNED=1)")
+    p.add_argument("--trust", type=Path, action="append", default=[], metavar="KEY.pub",
+                   help="Ed25519 public key whose signatures are accepted (repeatable; default "
+                        "$GYROBEAM_TRUSTED_KEYS)")
+
+
+def add_serve_options(p: argparse.ArgumentParser) -> None:
+    """The options of ``serve`` beside the store's (:func:`add_store_options`): address, processes and
+    the connection limits (:mod:`surrogate.limits`), read by :func:`serve_from_args`."""
     from surrogate.limits import (ACCEPT_BATCH, ACCEPT_BURSTS, DEFAULT_BACKLOG, DEFAULT_MAX_RESTARTS, FD_RESERVE,
                                   RESTART_WINDOW_S)
 
-    p = add("serve", _serve, "serve the surrogates as a read-only JSON HTTP API (FastAPI on uvicorn; see "
-                             "/openapi.json; stop with Ctrl-C)", "serve --host 127.0.0.1 --port 8750", trust=True)
     p.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
     p.add_argument("--port", type=_integer("--port", 0, 65535), default=8000,
                    help="port (default 8000; 0 picks a free port)")
@@ -405,25 +450,6 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
                         "(default: none of them)")
     p.add_argument("--no-access-log", action="store_true",
                    help="no access-log line per request (default: one line per request on stderr)")
-
-    p = sub.add_parser("keygen", help="write a new Ed25519 key pair KEY (private, mode 0600) and KEY.pub",
-                       description="Write a new Ed25519 key pair for signing surrogate versions: KEY (PKCS#8 PEM, "
-                                   "mode 0600, keep it secret) and KEY.pub (give it to whoever verifies). The same "
-                                   "files come from: openssl genpkey -algorithm ed25519 -out KEY && openssl pkey -in "
-                                   "KEY -pubout -out KEY.pub. Example: python -m surrogate keygen --out team.key")
-    p.add_argument("--out", type=output_file, required=True, metavar="KEY", help="private key file to create")
-    p.add_argument("--json", action="store_true", help="print the two paths as JSON (default: one per line)")
-    p.set_defaults(func=_keygen)
-
-    p = add("sign", _sign, "sign a user-store version with an Ed25519 private key (adds its SIGNATURES line)",
-            "sign my-fit@1 --key team.key --store out/store", ref=True)
-    p.add_argument("--key", type=Path, required=True, metavar="KEY", help="private key (from keygen)")
-
-    p = add("verify", _verify, "check a user-store version's signature against trusted public keys",
-            "verify my-fit@1 --trust team.key.pub --store out/store", ref=True)
-    p.add_argument("--trust", type=Path, action="append", required=True, metavar="KEY.pub",
-                   help="trusted Ed25519 public key (repeatable)")
-    return parser
 
 
 def main(argv: Sequence[str] | None = None, prog: str = PROG) -> int:

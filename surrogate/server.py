@@ -47,8 +47,8 @@ from uvicorn.protocols.http.httptools_impl import HttpToolsProtocol
 from surrogate.errors import ServiceError
 from surrogate.limits import ACCEPT_BATCH, DEFAULT_MAX_RESTARTS, MAX_HEADERS, RESTART_WINDOW_S, Limits
 from surrogate.service import create_app
-from surrogate.service_work import (MAX_HEAVY_IN_FLIGHT, MAX_HEAVY_WAITING, RETRY_AFTER_S, SETTINGS_ENV,
-                                    ServiceSettings, error_bytes, set_parent_death_signal)
+from surrogate.service_work import (RETRY_AFTER_S, SETTINGS_ENV, ServiceSettings, error_bytes,
+                                    set_parent_death_signal)
 
 logger = logging.getLogger(__name__)
 access_logger = logging.getLogger("surrogate.access")
@@ -283,12 +283,12 @@ class GuardedProtocol(HttpToolsProtocol):
     def on_headers_complete(self) -> None:
         self._head_open = False
         self._pending_head = 0
-        refuses = getattr(self.app, "refuses_heavy_eval", None)
-        if refuses is not None and self.parser.get_method() == b"POST" and refuses(self.url, self.headers):
+        busy = getattr(self.app, "busy_refusal", None)
+        refusal = busy(self.url, self.headers) if busy is not None and self.parser.get_method() == b"POST" else None
+        if refusal is not None:
             # Saturated: answer before the body is parsed or copied (the rest of this read is not parsed).
-            self.guard.counts["answered 503: large evaluations at their bound"] += 1
-            raise _Refusal(503, "busy", f"{MAX_HEAVY_IN_FLIGHT} large evaluations are in flight and "
-                                        f"{MAX_HEAVY_WAITING} waiting; retry in {RETRY_AFTER_S} s.")
+            self.guard.counts["answered 503: heavy requests at their bound"] += 1
+            raise _Refusal(503, "busy", refusal)
         super().on_headers_complete()
 
     def on_message_complete(self) -> None:
@@ -373,8 +373,12 @@ def _exit_when_orphaned(supervisor_pid: int) -> None:
 _WORKER_ENV = "GYROBEAM_SERVICE_WORKER"  # JSON: listening descriptor, supervisor pid, limits
 
 
-def _config(limits: Limits) -> Any:
-    config = uvicorn.Config("surrogate.server:worker_app", factory=True, http=GuardedProtocol, ws="none",
+#: The application factory of ``surrogate serve`` (``gyrobeam serve`` passes its own, built on it).
+APP_FACTORY = "surrogate.server:worker_app"
+
+
+def _config(limits: Limits, app_factory: str = APP_FACTORY) -> Any:
+    config = uvicorn.Config(app_factory, factory=True, http=GuardedProtocol, ws="none",
                             lifespan="off", loop="asyncio", interface="asgi3", log_config=None, access_log=False,
                             server_header=False, headers=[("server", "gyrobeam-surrogate")], backlog=ACCEPT_BATCH,
                             timeout_keep_alive=int(limits.keep_alive_s), timeout_graceful_shutdown=5,
@@ -394,14 +398,15 @@ def worker_main() -> None:
                      daemon=True).start()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the supervisor stops workers with SIGTERM
     sock = socket.socket(fileno=spec["fd"])
-    _Server(_config(Limits(**spec["limits"]))).run(sockets=[sock])
+    _Server(_config(Limits(**spec["limits"]), spec["app_factory"])).run(sockets=[sock])
 
 
 def serve(settings: ServiceSettings, sock: socket.socket, limits: Limits, *, workers: int = 1,
-          access_log: bool = True, max_restarts: int = DEFAULT_MAX_RESTARTS) -> None:
+          access_log: bool = True, max_restarts: int = DEFAULT_MAX_RESTARTS, app_factory: str = APP_FACTORY) -> None:
     """Serve the API on the listening socket `sock` until SIGINT or SIGTERM (then a graceful shutdown of
     at most 5 s). With ``workers > 1``, that many processes share the socket (the cap is per process),
-    supervised by this one (:func:`_supervise`).
+    supervised by this one (:func:`_supervise`). `app_factory` (``module:function``) builds each
+    process's application, like :func:`worker_app`.
 
     Raises
     ------
@@ -416,15 +421,16 @@ def serve(settings: ServiceSettings, sock: socket.socket, limits: Limits, *, wor
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
         if workers == 1:
-            _Server(_config(limits)).run(sockets=[sock])
+            _Server(_config(limits, app_factory)).run(sockets=[sock])
         else:
-            _supervise(limits, sock, workers, stop, max_restarts)
+            _supervise(limits, sock, workers, stop, max_restarts, app_factory)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
 
 
-def _supervise(limits: Limits, sock: socket.socket, workers: int, stop: threading.Event, max_restarts: int) -> None:
+def _supervise(limits: Limits, sock: socket.socket, workers: int, stop: threading.Event, max_restarts: int,
+               app_factory: str) -> None:
     """Run `workers` worker processes on `sock` until SIGINT/SIGTERM, restarting one that ends by itself
     (at most `max_restarts` times within :data:`RESTART_WINDOW_S`; then all are stopped and
     :class:`ServiceError` is raised, so the command exits non-zero); finally stop them all with SIGTERM
@@ -437,7 +443,8 @@ def _supervise(limits: Limits, sock: socket.socket, workers: int, stop: threadin
 
     supervisor = os.getpid()
     environment = {**os.environ, _WORKER_ENV: json.dumps({"fd": sock.fileno(), "supervisor_pid": supervisor,
-                                                          "limits": dataclasses.asdict(limits)})}
+                                                          "limits": dataclasses.asdict(limits),
+                                                          "app_factory": app_factory})}
 
     def tie_to_supervisor() -> None:  # runs in the child between fork and exec
         set_parent_death_signal(signal.SIGKILL)

@@ -45,6 +45,7 @@ import json
 import logging
 import re
 import time
+from dataclasses import dataclass
 from typing import Annotated, Any, Literal, MutableMapping
 
 from fastapi import FastAPI, Request
@@ -184,11 +185,21 @@ def _query(request: Request) -> dict[str, list[str]]:
     return parse_query(request.scope.get("query_string", b""))
 
 
-def _no_query(request: Request) -> None:
+def no_query(request: Request) -> None:
+    """Refuse (400) a query string on a route that takes none."""
     query = _query(request)
     if query:
         raise ApiError(400, "invalid_parameter", f"this route takes no query parameters; got "
                                                  f"{[shown(k) for k in sorted(query)][:5]}.")
+
+
+async def json_body(request: Request) -> bytes:
+    """The raw body of a POST that takes JSON (415 for another media type; parsed off the loop)."""
+    media = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    if media != "application/json":
+        raise ApiError(415, "unsupported_media_type", f"the body must be application/json; got "
+                                                      f"{shown(media or 'no Content-Type', 60)}.")
+    return await request.body()
 
 
 # --------------------------------------------------------------------------- the application
@@ -297,7 +308,7 @@ def create_app(settings: ServiceSettings | None = None) -> "FrontDoor":
     @get("/docs", include_in_schema=False)
     async def docs(request: Request) -> Response:
         """Swagger UI over /openapi.json, its script and style served from package data."""
-        _no_query(request)
+        no_query(request)
         from fastapi.openapi.docs import get_swagger_ui_html
 
         page = get_swagger_ui_html(openapi_url="/openapi.json", title=f"{app.title} - API",
@@ -309,7 +320,7 @@ def create_app(settings: ServiceSettings | None = None) -> "FrontDoor":
 
     @get("/docs/assets/{asset}", include_in_schema=False)
     async def docs_asset(asset: str, request: Request) -> Response:
-        _no_query(request)
+        no_query(request)
         return Response(_docs_asset(asset), media_type=_DOCS_FILES[asset],
                         headers={**_HEADERS, "cache-control": "public, max-age=86400"})
 
@@ -318,7 +329,7 @@ def create_app(settings: ServiceSettings | None = None) -> "FrontDoor":
                               400: _ERRORS[400], "4XX": _ERRORS["4XX"], 503: _ERRORS[503]})
     async def health(request: Request) -> Response:
         """Liveness and the state of every stored version; 200 even when some entry is refused."""
-        _no_query(request)
+        no_query(request)
         return _json_response(await catalogue.health_off_loop())
 
     @get("/surrogates", response_model=None,
@@ -326,14 +337,14 @@ def create_app(settings: ServiceSettings | None = None) -> "FrontDoor":
                               400: _ERRORS[400], "4XX": _ERRORS["4XX"], 503: _ERRORS[503]})
     async def surrogates(request: Request) -> Response:
         """List surrogates and their versions that pass their checks (refused ones: see /health)."""
-        _no_query(request)
+        no_query(request)
         return _json_response({"surrogates": await catalogue.listing_off_loop()})
 
     @get("/surrogates/{name}", response_model=None,
                    responses={200: {"model": Versions, "description": "versions"}, **_ERRORS})
     async def versions(name: str, request: Request) -> Response:
         """Versions of one surrogate."""
-        _no_query(request)
+        no_query(request)
         found, source = await catalogue.off_loop(catalogue.versions, validate_name(name))
         return _json_response({"name": name, "versions": found, "latest": found[-1], "builtin": source == "built-in",
                                "source": source})
@@ -343,7 +354,7 @@ def create_app(settings: ServiceSettings | None = None) -> "FrontDoor":
                               **_STORED_ERRORS})
     async def info(name: str, version: str, request: Request) -> Response:
         """One surrogate version (``version``: N, vNNNN or latest): domain, device, model, metrics, checksum."""
-        _no_query(request)
+        no_query(request)
         surrogate = await catalogue.off_loop(catalogue.load, validate_name(name), version)
         return _json_response(describe(surrogate, provenance=settings.expose_provenance))
 
@@ -365,12 +376,8 @@ def create_app(settings: ServiceSettings | None = None) -> "FrontDoor":
                   "schema": EvalRequest.model_json_schema()}}}})
     async def evaluate_post(request: Request) -> Response:
         """Evaluate K and Γ at a batch of up to 10,000 (θ, T) points given as a JSON body."""
-        _no_query(request)
-        media = request.headers.get("content-type", "").split(";")[0].strip().lower()
-        if media != "application/json":
-            raise ApiError(415, "unsupported_media_type", f"the body must be application/json; got "
-                                                          f"{shown(media or 'no Content-Type', 60)}.")
-        raw = await request.body()
+        no_query(request)
+        raw = await json_body(request)
         return await evaluated(post_job, len(raw), raw, request.path_params["name"], request.path_params["version"])
 
     for path, endpoint in heads:
@@ -437,6 +444,55 @@ class _AccessLog:
             self.suppressed += 1
 
 
+class Admission:
+    """Admission of one kind of heavy request: at most `in_flight` at a time, at most `waiting` more waiting
+    up to `wait_s` for a slot, the rest refused at once (503 with Retry-After). `what` names the requests
+    in the refusal ("large evaluations")."""
+
+    def __init__(self, in_flight: int, waiting: int, wait_s: float, what: str) -> None:
+        self.in_flight, self.max_waiting, self.wait_s, self.what = in_flight, waiting, wait_s, what
+        self.slots: asyncio.Semaphore | None = None  # made in the serving loop
+        self.waiting = 0
+
+    def saturated(self) -> bool:
+        """Every slot taken and the waiting room full: a new request would be refused now."""
+        return self.slots is not None and self.slots.locked() and self.waiting >= self.max_waiting
+
+    def busy_message(self) -> str:
+        return f"{self.in_flight} {self.what} are in flight and {self.max_waiting} waiting; retry in {RETRY_AFTER_S} s."
+
+    async def enter(self) -> bool:
+        """Take a slot (True; :meth:`leave` gives it back), or False if refused."""
+        if self.slots is None:
+            self.slots = asyncio.Semaphore(self.in_flight)
+        if self.saturated():
+            return False
+        self.waiting += 1
+        try:
+            await asyncio.wait_for(self.slots.acquire(), self.wait_s)
+        except asyncio.TimeoutError:
+            return False
+        finally:
+            self.waiting -= 1
+        return True
+
+    def leave(self) -> None:
+        if self.slots is not None:
+            self.slots.release()
+
+
+@dataclass(frozen=True)
+class HeavyRoute:
+    """A POST route whose work runs off the loop: its admission, and the bounds its body is held to while it
+    arrives (bytes, and commas: a valid body has at most `max_commas`, so an oversized batch is refused
+    early); `points` names the bound in the refusal ("at most 2000 points per request")."""
+
+    admission: Admission
+    max_body_bytes: int
+    max_commas: int
+    points: str
+
+
 class FrontDoor:
     """The ASGI layer in front of the FastAPI app: HTTP version, ``Host`` (required for HTTP/1.1, and
     checked against the allow-list), admission of eval work, the body limits (read whole before routing,
@@ -452,9 +508,13 @@ class FrontDoor:
     def __init__(self, app: FastAPI, settings: ServiceSettings) -> None:
         self.app, self.settings = app, settings
         self.allowed_hosts = frozenset(h.lower() for h in settings.allowed_hosts)
-        self.heavy_slots: asyncio.Semaphore | None = None  # made in the serving loop
-        self.heavy_waiting = 0
+        self.eval_admission = Admission(MAX_HEAVY_IN_FLIGHT, MAX_HEAVY_WAITING, HEAVY_WAIT_S, "large evaluations")
+        self.heavy_routes: dict[str, HeavyRoute] = {}
         self.access_log = _AccessLog()
+
+    def add_heavy_route(self, path: str, route: HeavyRoute) -> None:
+        """Admit POSTs to `path` (an exact path) by `route` instead of as an ordinary request."""
+        self.heavy_routes[path] = route
 
     def openapi(self) -> dict[str, Any]:
         return self.app.openapi()
@@ -465,8 +525,7 @@ class FrontDoor:
             return
         started = time.perf_counter()
         answer: dict[str, Any] = {"status": 0, "bytes": 0, "note": ""}
-        admitted: bool | None = False   # `_admit`'s answer; True holds a heavy slot released below
-
+        admission: Admission | None = None   # the admission whose slot this request holds (released below)
         async def send_logged(message: MutableMapping[str, Any]) -> None:
             if message["type"] == "http.response.start":
                 answer["status"] = message["status"]
@@ -482,14 +541,13 @@ class FrontDoor:
             if scope["method"] in ("GET", "HEAD") and len(scope["path"]) > 1 and scope["path"].endswith("/"):
                 await _redirect_without_slash(send_logged, scope)
                 return
-            if scope["path"].endswith("/eval"):
-                admitted = await self._admit(scope)
-                if admitted is False:
-                    await _send_error(send_logged, 503, "busy", f"{MAX_HEAVY_IN_FLIGHT} large evaluations are in "
-                                      f"flight and {MAX_HEAVY_WAITING} waiting; retry in {RETRY_AFTER_S} s.",
-                                      close=True,
+            gate = self._admission(scope)
+            if gate is not None:
+                if not await gate.enter():
+                    await _send_error(send_logged, 503, "busy", gate.busy_message(), close=True,
                                       headers={"retry-after": str(RETRY_AFTER_S)})
                     return
+                admission = gate
             if scope["method"] == "POST":
                 body = await self._read_body(scope, receive)
                 receive = _replay(body, receive)
@@ -504,47 +562,42 @@ class FrontDoor:
             if answer["status"] == 0:
                 await _send_error(send_logged, 500, "internal_error", "internal server error (logged).", close=True)
         finally:
-            if admitted is True and self.heavy_slots is not None:
-                self.heavy_slots.release()
+            if admission is not None:
+                admission.leave()
             client = scope.get("client") or ("-", 0)
             self.access_log.line('%s:%s "%s %s HTTP/%s" %s %dB %.1fms%s', client[0], client[1],
                                  shown(scope.get("method", "-"), 16)[1:-1], _target(scope), scope.get("http_version"),
                                  answer["status"] or "-", answer["bytes"], 1e3 * (time.perf_counter() - started),
                                  answer["note"])
 
-    def refuses_heavy_eval(self, target: bytes, headers: list[tuple[bytes, bytes]]) -> bool:
-        """Whether a POST to `target` with `headers` would be answered 503 now (called by the connection
-        guard before the body is read, so a flood of batches costs the loop only their heads)."""
-        if self.heavy_slots is None or not self.heavy_slots.locked() or self.heavy_waiting < MAX_HEAVY_WAITING:
-            return False
-        if not target.split(b"?", 1)[0].endswith(b"/eval"):
-            return False
+    def busy_refusal(self, target: bytes, headers: list[tuple[bytes, bytes]]) -> str | None:
+        """The 503 message for a POST to `target` with `headers` if it would be refused now, else None
+        (called by the connection guard before the body is read, so a flood of batches costs the loop
+        only their heads)."""
+        path = target.split(b"?", 1)[0].decode("latin-1")
+        route = self.heavy_routes.get(path)
+        if route is not None:
+            return route.admission.busy_message() if route.admission.saturated() else None
+        if not self.eval_admission.saturated() or not path.endswith("/eval"):
+            return None
         lengths = [v for k, v in headers if k.lower() == b"content-length"]
-        return not lengths or not lengths[0].isdigit() or int(lengths[0]) > INLINE_BYTES
+        heavy = not lengths or not lengths[0].isdigit() or int(lengths[0]) > INLINE_BYTES
+        return self.eval_admission.busy_message() if heavy else None
 
-    async def _admit(self, scope: dict[str, Any]) -> bool | None:
-        """Admit an eval request: True for a heavy one given a slot, False for a heavy one refused
-        (:data:`MAX_HEAVY_WAITING` already wait for one of the :data:`MAX_HEAVY_IN_FLIGHT` slots, or none
-        frees within :data:`HEAVY_WAIT_S`), None for a light one (answered on the loop, not counted)."""
+    def _admission(self, scope: dict[str, Any]) -> Admission | None:
+        """The admission a request must pass: its heavy route's (POST), the evals' for a heavy eval (a body
+        or query above INLINE_BYTES, or a body of unknown length), None for a light request (answered on
+        the loop, not counted)."""
+        if scope["method"] == "POST" and scope["path"] in self.heavy_routes:
+            return self.heavy_routes[scope["path"]].admission
+        if not scope["path"].endswith("/eval"):
+            return None
         if scope["method"] == "POST":
             lengths = [v for k, v in scope["headers"] if k == b"content-length"]
             heavy = not lengths or not lengths[0].isdigit() or int(lengths[0]) > INLINE_BYTES
         else:
             heavy = len(scope.get("query_string", b"")) > INLINE_BYTES
-        if not heavy:
-            return None
-        if self.heavy_slots is None:
-            self.heavy_slots = asyncio.Semaphore(MAX_HEAVY_IN_FLIGHT)
-        if self.heavy_slots.locked() and self.heavy_waiting >= MAX_HEAVY_WAITING:
-            return False
-        self.heavy_waiting += 1
-        try:
-            await asyncio.wait_for(self.heavy_slots.acquire(), HEAVY_WAIT_S)
-        except asyncio.TimeoutError:
-            return False
-        finally:
-            self.heavy_waiting -= 1
-        return True
+        return self.eval_admission if heavy else None
 
     def _refusal(self, scope: dict[str, Any]) -> tuple[int, str, str] | None:
         if scope.get("http_version") not in ("1.0", "1.1"):
@@ -562,12 +615,18 @@ class FrontDoor:
 
     async def _read_body(self, scope: dict[str, Any], receive: Any) -> bytes:
         """The whole body, refused (413, 400) as soon as its Content-Length or what has arrived shows that
-        it is too large or holds more values than an eval may."""
+        it is too large or holds more values than its route may."""
+        route = self.heavy_routes.get(scope["path"])
+        if route is not None:
+            max_bytes, max_commas, points = route.max_body_bytes, route.max_commas, route.points
+        elif scope["path"].endswith("/eval"):
+            max_bytes, max_commas, points = MAX_BODY_BYTES, MAX_BODY_COMMAS, f"at most {MAX_POINTS} points"
+        else:
+            max_bytes, max_commas, points = MAX_BODY_BYTES, None, ""
         for key, value in scope["headers"]:
-            if key == b"content-length" and (not value.isdigit() or int(value) > MAX_BODY_BYTES):
-                raise ApiError(413, "body_too_large", f"the body may have at most {MAX_BODY_BYTES} bytes (a 10,000-"
-                                                      "point batch is about 0.5 MB).")
-        counted = scope["path"].endswith("/eval")
+            if key == b"content-length" and (not value.isdigit() or int(value) > max_bytes):
+                raise ApiError(413, "body_too_large", f"the body may have at most {max_bytes} bytes"
+                                                      + (f" ({points} per request)." if points else "."))
         chunks, total, commas = [], 0, 0
         while True:
             message = await receive()
@@ -575,13 +634,13 @@ class FrontDoor:
                 raise _Disconnected
             chunk = message.get("body", b"")
             total += len(chunk)
-            if total > MAX_BODY_BYTES:
-                raise ApiError(413, "body_too_large", f"the body may have at most {MAX_BODY_BYTES} bytes.")
-            if counted:
+            if total > max_bytes:
+                raise ApiError(413, "body_too_large", f"the body may have at most {max_bytes} bytes.")
+            if max_commas is not None:
                 commas += chunk.count(b",")
-                if commas > MAX_BODY_COMMAS:
-                    raise ApiError(400, "invalid_parameter", f"the body holds more than {MAX_BODY_COMMAS} "
-                                                             f"separators: at most {MAX_POINTS} points per request.")
+                if commas > max_commas:
+                    raise ApiError(400, "invalid_parameter", f"the body holds more than {max_commas} "
+                                                             f"separators: {points} per request.")
             chunks.append(chunk)
             if not message.get("more_body", False):
                 return b"".join(chunks)

@@ -224,13 +224,13 @@ def _query_numbers(query: dict[str, list[str]], key: str) -> list[float]:
     return [parse_number(text, f"query parameter {key}") for text in query[key]]
 
 
-def _check_counts(counts: dict[str, int]) -> None:
-    """Every input given the same number of times, or once (broadcast), and at most MAX_POINTS points."""
+def check_counts(counts: dict[str, int], max_points: int = MAX_POINTS) -> None:
+    """Every input given the same number of times, or once (broadcast), and at most `max_points` points."""
     if len({n for n in counts.values() if n != 1}) > 1:
         raise ApiError(400, "invalid_parameter", "got " + " and ".join(f"{n} {k}" for k, n in counts.items())
                        + " values; give equal counts, or some of them once.")
-    if max(counts.values()) > MAX_POINTS:
-        raise ApiError(400, "invalid_parameter", f"at most {MAX_POINTS} points per request; got "
+    if max(counts.values()) > max_points:
+        raise ApiError(400, "invalid_parameter", f"at most {max_points} points per request; got "
                                                  f"{max(counts.values())}.")
 
 
@@ -238,20 +238,58 @@ class _Literal(str):
     """The source text of a JSON number or constant (so it goes through the one number parser)."""
 
 
-def _body_points(value: Any, key: str) -> Any:
-    def number(item: Any, where: str) -> float:
-        if not isinstance(item, _Literal):
-            kind = {str: "a string", bool: "a boolean", type(None): "null", list: "an array", dict: "an object"}
-            raise ApiError(400, "invalid_parameter", f"{where} must be a JSON number; got "
-                                                     f"{kind.get(type(item), type(item).__name__)}.")
-        return parse_number(str(item), where)
+def json_kind(item: Any) -> str:
+    """What a decoded JSON value is, in words ("a string", "null", ...), for an error message."""
+    kind = {str: "a string", bool: "a boolean", type(None): "null", list: "an array", dict: "an object",
+            _Literal: "a number"}
+    return kind.get(type(item), type(item).__name__)
 
+
+def json_number(item: Any, where: str) -> float:
+    """A number of a body decoded by :func:`json_object`, through the one number parser (400 otherwise)."""
+    if not isinstance(item, _Literal):
+        raise ApiError(400, "invalid_parameter", f"{where} must be a JSON number; got {json_kind(item)}.")
+    return parse_number(str(item), where)
+
+
+def json_numbers(value: Any, key: str, max_count: int = MAX_POINTS) -> float | list[float]:
+    """A number, or an array of 1 to `max_count` numbers, of a body decoded by :func:`json_object`."""
     if isinstance(value, list):
-        if len(value) > MAX_POINTS:
-            raise ApiError(400, "invalid_parameter", f"{key} has {len(value)} values; at most {MAX_POINTS} per "
+        if not value:
+            raise ApiError(400, "invalid_parameter", f"{key}: give 1 to {max_count} numbers; got an empty array.")
+        if len(value) > max_count:
+            raise ApiError(400, "invalid_parameter", f"{key} has {len(value)} values; at most {max_count} per "
                                                      "request.")
-        return [number(item, f"{key}[{i}]") for i, item in enumerate(value)]
-    return number(value, key)
+        return [json_number(item, f"{key}[{i}]") for i, item in enumerate(value)]
+    return json_number(value, key)
+
+
+def json_object(raw: bytes, example: str) -> dict[str, Any]:
+    """Decode a POST body: a UTF-8 JSON object whose numbers stay their source text (:func:`json_number`
+    reads them); `example` shows the expected object in the refusal of anything else."""
+    try:
+        text = raw.decode("utf-8")
+        data = json.loads(text, parse_float=_Literal, parse_int=_Literal, parse_constant=_Literal)
+    except UnicodeDecodeError:
+        raise ApiError(400, "invalid_body", "the body is not UTF-8 text.") from None
+    except RecursionError:
+        raise ApiError(400, "invalid_body", "the JSON body is nested too deeply.") from None
+    except json.JSONDecodeError as err:
+        raise ApiError(400, "invalid_body", f"the body is not JSON: {err.msg} at character {err.pos}.") from None
+    if not isinstance(data, dict):
+        raise ApiError(400, "invalid_body", f"the body must be a JSON object {example}.")
+    return data
+
+
+def check_keys(data: dict[str, Any], allowed: tuple[str, ...], required: tuple[str, ...]) -> None:
+    """Refuse (400) unknown and missing keys of a decoded body."""
+    unknown = sorted(set(data) - set(allowed))
+    if unknown:
+        raise ApiError(400, "invalid_parameter", f"unknown key(s) {[shown(k) for k in unknown][:5]}; allowed: "
+                                                 f"{list(allowed)}.")
+    missing = [k for k in required if k not in data]
+    if missing:
+        raise ApiError(400, "missing_parameter", f"missing key(s) {missing} in the JSON body.")
 
 
 @dataclass(frozen=True)
@@ -271,29 +309,9 @@ class EvalPoints:
 
 def parse_eval_body(raw: bytes) -> EvalPoints:
     """Decode and validate a POST eval body (UTF-8 JSON object; numbers through the shared parser)."""
-    try:
-        text = raw.decode("utf-8")
-        data = json.loads(text, parse_float=_Literal, parse_int=_Literal, parse_constant=_Literal)
-    except UnicodeDecodeError:
-        raise ApiError(400, "invalid_body", "the body is not UTF-8 text.") from None
-    except RecursionError:
-        raise ApiError(400, "invalid_body", "the JSON body is nested too deeply.") from None
-    except json.JSONDecodeError as err:
-        raise ApiError(400, "invalid_body", f"the body is not JSON: {err.msg} at character {err.pos}.") from None
-    if not isinstance(data, dict):
-        raise ApiError(400, "invalid_body", "the body must be a JSON object {\"theta_deg\": [...], "
-                                            "\"temperature_K\": [...], \"extrapolate\": false}.")
-    unknown = sorted(set(data) - set(_EVAL_PARAMS))
-    if unknown:
-        raise ApiError(400, "invalid_parameter", f"unknown key(s) {[shown(k) for k in unknown][:5]}; allowed: "
-                                                 f"{list(_EVAL_PARAMS)}.")
-    missing = [k for k in ("theta_deg", "temperature_K") if k not in data]
-    if missing:
-        raise ApiError(400, "missing_parameter", f"missing key(s) {missing} in the JSON body.")
-    points = {k: _body_points(data[k], k) for k in _POINT_KEYS if k in data}
-    for key, value in points.items():
-        if isinstance(value, list) and not value:
-            raise ApiError(400, "invalid_parameter", f"{key}: give 1 to {MAX_POINTS} numbers; got an empty array.")
+    data = json_object(raw, "{\"theta_deg\": [...], \"temperature_K\": [...], \"extrapolate\": false}")
+    check_keys(data, _EVAL_PARAMS, ("theta_deg", "temperature_K"))
+    points = {k: json_numbers(data[k], k) for k in _POINT_KEYS if k in data}
     extrapolate = data.get("extrapolate", False)
     if not isinstance(extrapolate, bool):
         raise ApiError(400, "invalid_parameter", "extrapolate must be the JSON constant true or false; got "
@@ -321,7 +339,7 @@ def get_job(catalogue: "Catalogue", query_string: bytes, name: str, version: str
                                                  f"allowed: {list(_EVAL_PARAMS)}.")
     theta, temp = _query_numbers(query, "theta_deg"), _query_numbers(query, "temperature_K")
     axes = {k: _query_numbers(query, k) for k in PROCESS_AXES if k in query}
-    _check_counts({"theta_deg": len(theta), "temperature_K": len(temp), **{k: len(v) for k, v in axes.items()}})
+    check_counts({"theta_deg": len(theta), "temperature_K": len(temp), **{k: len(v) for k, v in axes.items()}})
     flags = query.get("extrapolate", ["false"])
     if len(flags) != 1 or flags[0].lower() not in _TRUE + _FALSE:
         raise ApiError(400, "invalid_parameter", f"query parameter extrapolate={[shown(f) for f in flags][:3]} "
@@ -335,7 +353,7 @@ def get_job(catalogue: "Catalogue", query_string: bytes, name: str, version: str
 def post_job(catalogue: "Catalogue", raw: bytes, name: str, version: str) -> bytes:
     """The whole work of a POST eval (JSON parsing, checks, loading, evaluation, encoding): off the loop."""
     body = parse_eval_body(raw)
-    _check_counts(body.counts())
+    check_counts(body.counts())
     surrogate = catalogue.load(validate_name(name), version)
     return _answer(surrogate, body.theta_deg, body.temperature_K, body.extrapolate, body.axes)
 
@@ -359,9 +377,10 @@ def set_parent_death_signal(signum: int) -> bool:
         return False
 
 
-def _start_eval_process(settings_json: str, parent_pid: int) -> None:
-    """Initializer of an eval process: die with the server process, leave SIGINT to it, log to stderr
-    like it, and open the stores once."""
+def start_eval_process(settings_json: str, parent_pid: int) -> None:
+    """Initializer of an eval process (and of any other work process of the service): die with the server
+    process, leave SIGINT to it, run at a lower priority, log to stderr like it, and open the stores once
+    (:func:`process_catalogue`)."""
     import os
     import signal
 
@@ -379,6 +398,11 @@ def _start_eval_process(settings_json: str, parent_pid: int) -> None:
         handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
         root.addHandler(handler)
     _PROCESS_CATALOGUE.append(Catalogue(ServiceSettings.from_json(settings_json)))
+
+
+def process_catalogue() -> "Catalogue":
+    """The catalogue of this work process (opened by :func:`start_eval_process`)."""
+    return _PROCESS_CATALOGUE[0]
 
 
 def _in_eval_process(job: Any, *args: Any) -> bytes:
@@ -409,7 +433,7 @@ class EvalPool:
         from concurrent.futures import ProcessPoolExecutor
 
         return ProcessPoolExecutor(EVAL_PROCESSES, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=_start_eval_process, initargs=(self.settings.to_json(), os.getpid()))
+                                   initializer=start_eval_process, initargs=(self.settings.to_json(), os.getpid()))
 
     def start(self) -> None:
         """Start the processes now, from the calling thread (which PR_SET_PDEATHSIG ties them to), without

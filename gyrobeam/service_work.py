@@ -1,0 +1,395 @@
+"""The work of the dynamics endpoints, run in the service's work processes (docs/guide/service.rst).
+
+``POST /v1/regions`` and ``POST /v1/yield`` are answered here, whole (JSON parsing, number checks, the
+device and the surrogate, the analysis, encoding), in :data:`WORK_PROCESSES` spawned processes of their
+own, so the event loop only moves bytes and a long analysis never delays ``/health`` or a stiffness
+eval. The surrogate is loaded through the service's catalogue (:class:`surrogate.service_work.Catalogue`),
+so its trust policy, signatures and refusals are those of the stiffness endpoints; a device is a shipped
+device or a file of the ``--device-dir`` the server was started with, never a path from a request.
+
+Bounds (each stated in the refusal): at most :data:`MAX_REGION_POINTS` operating points per regions
+request, at most :data:`MAX_YIELD_SAMPLES` chips per yield (``samples``, or ``target_half_width`` at least
+:data:`MIN_TARGET_HALF_WIDTH`, which the stopping rule meets by then), and every request's work at most
+the work deadline (:data:`WORK_DEADLINE_S` by default): a job past it is stopped (its process killed and
+replaced) and answered 504. This module imports no web framework and loads dynamics only in the work
+processes.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import math
+import os
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from surrogate.errors import InvalidInputError, InvalidReferenceError, OutOfDomainError, SurrogateError
+from surrogate.numbers import shown
+from surrogate.service_work import (RETRY_AFTER_S, ApiError, Catalogue, ServiceSettings, check_counts, check_keys,
+                                    json_kind, json_number, json_numbers, json_object, process_catalogue,
+                                    start_eval_process)
+from surrogate.store import validate_name
+
+logger = logging.getLogger("gyrobeam.service")
+
+#: Operating points of one regions request (the batched engine takes 1-5 ms a point on a 2-core machine,
+#: after about a second of set-up: a full request is a few seconds of work).
+MAX_REGION_POINTS = 2_000
+#: Chips of one yield request (about 8 ms a chip at three operating temperatures on a loaded 2-core
+#: machine: a full request is about 15 s, inside the default work deadline).
+MAX_YIELD_SAMPLES = 2_048
+#: Smallest ``target_half_width``: the Wilson 95 % half-width at the worst yield (1/2) after
+#: MAX_YIELD_SAMPLES chips is 0.0216 (tests/test_service_dynamics.py computes it), so the stopping rule
+#: (doubling from 256) meets any target at least this within the bound.
+MIN_TARGET_HALF_WIDTH = 0.022
+#: The stopping rule's target when a yield request gives neither ``samples`` nor ``target_half_width``
+#: (met by 512 chips at the latest).
+DEFAULT_TARGET_HALF_WIDTH = 0.05
+#: Processes doing the dynamics work (one job each at a time), requests waiting for one, and how long.
+WORK_PROCESSES = 2
+MAX_WORK_WAITING = 8
+WORK_WAIT_S = 5.0
+#: Default deadline of one request's work, in seconds (``gyrobeam serve --work-deadline``). Waiting plus
+#: work stays inside the connection's response deadline (30 s by default), so an admitted request is
+#: answered or refused, never cut off.
+WORK_DEADLINE_S = 20.0
+#: Largest bodies: 4 arrays of MAX_REGION_POINTS numbers of up to 25 characters, and a yield's tables.
+MAX_REGIONS_BODY_BYTES = 262_144
+MAX_YIELD_BODY_BYTES = 65_536
+#: Most commas of a valid body: the regions arrays and the keys between them; a yield's tables.
+MAX_REGIONS_COMMAS = 4 * MAX_REGION_POINTS + 16
+MAX_YIELD_COMMAS = 512
+#: The default device and surrogate (those of the dynamics command line).
+DEFAULT_DEVICE = "zhang2022"
+DEFAULT_SURROGATE = "zhang2022"
+FORCE_LAWS = ("taylor", "exact")
+DYNAMICS_SETTINGS_ENV = "GYROBEAM_DYNAMICS_SETTINGS"
+
+_POINT_KEYS = ("vd_V", "va_V", "theta_deg", "temperature_K")
+REGIONS_KEYS = ("device", "surrogate", *_POINT_KEYS, "omega_z_rad_per_s", "force_law", "extrapolate")
+YIELD_KEYS = ("device", "surrogate", "vd_V", "va_V", "theta_deg", "force_law", "samples", "target_half_width",
+              "seed", "spread", "operating", "spec")
+MAX_SEED = 2**31 - 1
+
+
+@dataclass(frozen=True)
+class DynamicsSettings:
+    """What the dynamics endpoints use beside the surrogate service's settings (JSON, so the work
+    processes read it from ``$GYROBEAM_DYNAMICS_SETTINGS``).
+
+    Attributes
+    ----------
+    device_dir : str or None
+        Folder of device files ``NAME.toml`` a request may name, beside the shipped devices.
+    deadline_s : float
+        Longest work of one request, in seconds; past it the job is stopped and answered 504.
+    """
+
+    device_dir: str | None = None
+    deadline_s: float = WORK_DEADLINE_S
+
+    def to_json(self) -> str:
+        return json.dumps(asdict(self))
+
+    @classmethod
+    def from_json(cls, text: str) -> "DynamicsSettings":
+        return cls(**json.loads(text))
+
+
+# --------------------------------------------------------------------------- request parsing
+def _text(data: dict[str, Any], key: str, default: str) -> str:
+    value = data.get(key, default)
+    if not isinstance(value, str):
+        raise ApiError(400, "invalid_parameter", f"{key} must be a JSON string; got {json_kind(value)}.")
+    return value
+
+
+def _flag(data: dict[str, Any], key: str) -> bool:
+    value = data.get(key, False)
+    if not isinstance(value, bool):
+        raise ApiError(400, "invalid_parameter", f"{key} must be the JSON constant true or false; got "
+                                                 f"{json_kind(value)}.")
+    return value
+
+
+def _force_law(data: dict[str, Any]) -> str:
+    law = _text(data, "force_law", "taylor")
+    if law not in FORCE_LAWS:
+        raise ApiError(400, "invalid_parameter", f"force_law = {shown(law, 20)} is not allowed; choose from "
+                                                 f"{list(FORCE_LAWS)}.")
+    return law
+
+
+def _whole(data: dict[str, Any], key: str, lo: int, hi: int) -> int | None:
+    """An optional whole number in [lo, hi] (JSON integer; 400 otherwise)."""
+    if key not in data or data[key] is None:
+        return None
+    value = json_number(data[key], key)
+    if not (value.is_integer() and lo <= value <= hi) or not str(data[key]).lstrip("-").isdigit():
+        raise ApiError(400, "invalid_parameter", f"{key} = {str(data[key])[:30]} is not allowed: it must be a "
+                                                 f"whole number in [{lo}, {hi}].")
+    return int(value)
+
+
+def _plain(value: Any, where: str) -> Any:
+    """A decoded table with its numbers as Python ints and floats (what the device reader checks)."""
+    if isinstance(value, dict):
+        return {k: _plain(v, f"{where}.{k}") for k, v in value.items()}
+    if isinstance(value, list):
+        return [_plain(v, f"{where}[{i}]") for i, v in enumerate(value)]
+    if json_kind(value) == "a number":
+        text = str(value)
+        if text.lstrip("-").isdigit():
+            if len(text) > 20:
+                raise ApiError(400, "invalid_parameter", f"{where} = {shown(text, 30)} is not allowed: a whole "
+                                                         "number of at most 20 digits.")
+            return int(text)
+        return json_number(value, where)
+    return value
+
+
+def _table(data: dict[str, Any], key: str) -> dict[str, Any] | None:
+    if key not in data:
+        return None
+    if not isinstance(data[key], dict):
+        raise ApiError(400, "invalid_parameter", f"{key} must be a JSON object (the device file's table); got "
+                                                 f"{json_kind(data[key])}.")
+    return _plain(data[key], key)
+
+
+# --------------------------------------------------------------------------- device, surrogate, model
+def find_device(name: str, device_dir: str | None) -> Any:
+    """The device `name`: a shipped device, else ``DEVICE_DIR/NAME.toml`` (a name, never a path; answers
+    and refusals name it ``device 'NAME'``, never by its path on the server)."""
+    from gyrobase.device import device_from_dict, load_device, shipped_devices
+    from gyrobase.errors import DeviceError
+
+    if not isinstance(name, str) or validate_device_name(name) is None:
+        raise ApiError(400, "invalid_parameter", f"device = {shown(str(name), 70)} is not allowed: a device name (1-64 "
+                                                 "letters, digits, '-' or '_'), not a path.")
+    if name in shipped_devices():
+        return load_device(name)
+    path = os.path.join(device_dir, f"{name}.toml") if device_dir is not None else None
+    if path is not None and os.path.isfile(path):
+        try:
+            return device_from_dict(load_device(path).to_dict(), source=f"device {name!r}")
+        except DeviceError as err:
+            logger.error("device file refused: %s", err)
+            raise ApiError(500, "device_refused", f"device {name!r} of the service's device folder fails its checks "
+                                                  "(details in the server log).") from None
+    where = f"the shipped devices {shipped_devices()}" + (" and the service's device folder" if device_dir else "")
+    raise ApiError(404, "unknown_device", f"no device named {name!r} in {where}.")
+
+
+def validate_device_name(name: str) -> str | None:
+    try:
+        return validate_name(name)
+    except InvalidReferenceError:
+        return None
+
+
+def load_surrogate(catalogue: Catalogue, ref: str) -> Any:
+    """The surrogate ``NAME[@VERSION]`` through the service's catalogue (its trust policy and refusals)."""
+    name, _, version = ref.partition("@")
+    return catalogue.load(validate_name(name), version or "latest")
+
+
+def _model(catalogue: Catalogue, device: Any, surrogate_ref: str, **operating_point: Any) -> Any:
+    from dynamics.core.model import GyroscopeModel, GyroscopeParameters
+
+    return GyroscopeModel(GyroscopeParameters.from_device(device), load_surrogate(catalogue, surrogate_ref),
+                          **operating_point)
+
+
+def _finite_or_none(values: Any) -> list[float | None]:
+    import numpy as np
+
+    return [float(v) if np.isfinite(v) else None for v in np.ravel(values)]
+
+
+# --------------------------------------------------------------------------- the jobs
+def regions_job(catalogue: Catalogue, settings: DynamicsSettings, raw: bytes) -> bytes:
+    """``POST /v1/regions``: the region A-D, jumps and pull-in of every operating point of the body."""
+    import numpy as np
+
+    from dynamics.batch.engine import classify
+    from dynamics.batch.params import nondim_batch
+
+    data = json_object(raw, '{"vd_V": [...], "va_V": [...], "theta_deg": [...], "temperature_K": [...]}')
+    check_keys(data, REGIONS_KEYS, ("vd_V", "va_V"))
+    points = {k: json_numbers(data[k], k, MAX_REGION_POINTS) for k in _POINT_KEYS if k in data}
+    points.setdefault("theta_deg", 0.0)
+    points.setdefault("temperature_K", 300.0)
+    counts = {k: len(v) if isinstance(v, list) else 1 for k, v in points.items()}
+    check_counts(counts, MAX_REGION_POINTS)
+    omega_z = json_number(data["omega_z_rad_per_s"], "omega_z_rad_per_s") if "omega_z_rad_per_s" in data else 50.0
+    law, extrapolate = _force_law(data), _flag(data, "extrapolate")
+    device = find_device(_text(data, "device", DEFAULT_DEVICE), settings.device_dir)
+    n = max(counts.values())
+    arrays = {k: np.broadcast_to(np.asarray(v, dtype=float), (n,)) for k, v in points.items()}
+    model = _model(catalogue, device, _text(data, "surrogate", DEFAULT_SURROGATE), extrapolate=extrapolate,
+                   omega_z_rad_per_s=omega_z, **{k: float(a[0]) for k, a in arrays.items()})
+    batch = nondim_batch(model, **arrays)
+    result = classify(batch, force_law=law)
+    f_x_Hz = batch.flat().fields["omega_x_rad_per_s"] / (2 * np.pi)
+    payload = {"schema": "gyrobeam/regions", "schema_version": 1, "device": model.params.device_record,
+               "surrogate": model.stiffness_ref, "force_law": law, "omega_z_rad_per_s": omega_z,
+               "omega_window": list(result.window), "n_points": n,
+               **{k: a.tolist() for k, a in arrays.items()},
+               "region": result.region.tolist(), "valid": result.valid.tolist(), "reason": result.reason.tolist(),
+               "f_x_Hz": f_x_Hz.tolist(),
+               "up_jump_Omega": _finite_or_none(result.up_jump_Omega),
+               "down_jump_Omega": _finite_or_none(result.down_jump_Omega),
+               "up_jump_Hz": _finite_or_none(result.up_jump_Omega * f_x_Hz),
+               "down_jump_Hz": _finite_or_none(result.down_jump_Omega * f_x_Hz),
+               "max_A_d_m": _finite_or_none(result.max_A_d_m),
+               "pull_in_amplitude_m": _finite_or_none(result.pull_in_amplitude_m)}
+    return json.dumps(payload, allow_nan=False).encode("utf-8") + b"\n"
+
+
+def yield_job(catalogue: Catalogue, settings: DynamicsSettings, raw: bytes) -> bytes:
+    """``POST /v1/yield``: the yield of the device's process spread at one operating point."""
+    from dynamics.analysis.wafer_yield import yield_estimate
+
+    data = json_object(raw, '{"device": "...", "vd_V": 30, "va_V": 16, "samples": 256}')
+    check_keys(data, YIELD_KEYS, ("vd_V", "va_V"))
+    vd, va = json_number(data["vd_V"], "vd_V"), json_number(data["va_V"], "va_V")
+    theta = json_number(data["theta_deg"], "theta_deg") if "theta_deg" in data else 0.0
+    samples = _whole(data, "samples", 1, MAX_YIELD_SAMPLES)
+    seed = _whole(data, "seed", 0, MAX_SEED) or 0
+    target = None
+    if data.get("target_half_width") is not None:
+        target = json_number(data["target_half_width"], "target_half_width")
+        if not MIN_TARGET_HALF_WIDTH <= target < 0.5:
+            raise ApiError(400, "invalid_parameter", f"target_half_width = {target!r} is not allowed: it must be in "
+                                                     f"[{MIN_TARGET_HALF_WIDTH}, 0.5) (at most {MAX_YIELD_SAMPLES} "
+                                                     "chips per request).")
+    if samples is not None and target is not None:
+        raise ApiError(400, "invalid_parameter", "give samples or target_half_width, not both.")
+    if samples is None and target is None:
+        target = DEFAULT_TARGET_HALF_WIDTH
+    law = _force_law(data)
+    overrides: dict[str, Any] = {}
+    process = {k: t for k in ("spread", "operating") if (t := _table(data, k)) is not None}
+    if process:
+        overrides["process"] = process
+    spec = _table(data, "spec")
+    if spec is not None:
+        overrides["spec"] = spec
+    device = find_device(_text(data, "device", DEFAULT_DEVICE), settings.device_dir)
+    if overrides:
+        device = device.extend(overrides)
+    for name, v in (("vd_V", vd), ("va_V", va)):
+        if not (math.isfinite(v) and v > 0):
+            raise ApiError(422, "invalid_value", f"{name} = {v!r} is not allowed: a voltage > 0 (the yield needs a "
+                                                 "DC bias and an AC drive).")
+    model = _model(catalogue, device, _text(data, "surrogate", DEFAULT_SURROGATE), vd_V=vd, va_V=va,
+                   theta_deg=theta, temperature_K=device.operating.reference_K, omega_z_rad_per_s=0.0)
+    result = yield_estimate(model, device.spread, device.operating, device.spec, vd_V=vd, va_V=va, seed=seed,
+                            n_samples=samples, target_half_width=target, force_law=law)
+    return json.dumps(result.to_dict(), allow_nan=False).encode("utf-8") + b"\n"
+
+
+# --------------------------------------------------------------------------- the work processes
+_PROCESS_SETTINGS: list[DynamicsSettings] = []
+
+
+def _start_work_process(settings_json: str, dynamics_json: str, parent_pid: int) -> None:
+    """Initializer of a work process: that of the eval processes, then the dynamics modules imported
+    once (while the server already answers)."""
+    start_eval_process(settings_json, parent_pid)
+    _PROCESS_SETTINGS.append(DynamicsSettings.from_json(dynamics_json))
+    import dynamics.analysis.wafer_yield  # noqa: F401
+    import dynamics.batch.engine  # noqa: F401
+
+
+def _in_work_process(job: Any, raw: bytes) -> bytes:
+    """Run `job` with this process's catalogue and settings; expected errors become :class:`ApiError`
+    (picklable): 400 malformed, 422 refused by the device, the model or a domain, 500 a stored surrogate
+    that fails its checks (details only in the log)."""
+    from dynamics.errors import DeviceMismatchError, DynamicsError
+    from gyrobase.errors import GyrobaseError
+
+    try:
+        return job(process_catalogue(), _PROCESS_SETTINGS[0], raw)
+    except ApiError:
+        raise
+    except OutOfDomainError as err:
+        raise ApiError(422, "out_of_domain", f"{err.where}; add \"extrapolate\": true to the body to evaluate "
+                                             "anyway (regions only).") from None
+    except InvalidReferenceError as err:
+        raise ApiError(400, "invalid_reference", str(err)) from None
+    except InvalidInputError as err:
+        raise ApiError(400, "invalid_parameter", str(err)) from None
+    except SurrogateError as err:
+        logger.error("refused dynamics request: %s", err)
+        raise ApiError(500, "stored_surrogate_refused", "the store cannot answer this request (details in the "
+                                                        "server log).") from None
+    except DeviceMismatchError as err:
+        raise ApiError(422, "device_mismatch", str(err)) from None
+    except (DynamicsError, GyrobaseError) as err:
+        raise ApiError(422, "invalid_value", str(err)) from None
+
+
+def _warm() -> int:
+    return os.getpid()
+
+
+class WorkPool:
+    """:data:`WORK_PROCESSES` single-process executors, one job each at a time (the front door admits at
+    most that many), so a job past the deadline is stopped by killing its own process only."""
+
+    def __init__(self, settings: ServiceSettings, dynamics: DynamicsSettings) -> None:
+        self.settings, self.dynamics = settings, dynamics
+        self.free: list[Any] = []
+
+    def _new(self) -> Any:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        executor = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
+                                       initializer=_start_work_process,
+                                       initargs=(self.settings.to_json(), self.dynamics.to_json(), os.getpid()))
+        executor.submit(_warm)  # start the process (and its imports) now, not at the first request
+        return executor
+
+    def start(self) -> None:
+        """Start the processes now, from the calling thread (which PR_SET_PDEATHSIG ties them to)."""
+        while len(self.free) < WORK_PROCESSES:
+            self.free.append(self._new())
+
+    @staticmethod
+    def _kill(executor: Any) -> None:
+        # concurrent.futures (before Python 3.14's terminate_workers) has no public way to stop a running task.
+        for process in list(getattr(executor, "_processes", {}).values()):
+            process.kill()
+        executor.shutdown(wait=False, cancel_futures=True)
+
+    async def run(self, job: Any, raw: bytes) -> bytes:
+        """`job` on `raw` in a free process, within the deadline (504 past it, 503 if the process died)."""
+        from concurrent.futures.process import BrokenProcessPool
+
+        executor = self.free.pop() if self.free else self._new()
+        future = asyncio.get_running_loop().run_in_executor(executor, _in_work_process, job, raw)
+        try:
+            body: bytes = await asyncio.wait_for(future, self.dynamics.deadline_s)
+            return body
+        except asyncio.TimeoutError:
+            logger.warning("dynamics work stopped at its deadline of %g s", self.dynamics.deadline_s)
+            raise ApiError(504, "deadline_exceeded", f"the work took longer than the service's deadline of "
+                                                     f"{self.dynamics.deadline_s:g} s and was stopped; ask for fewer "
+                                                     "points or chips.") from None
+        except BrokenProcessPool:
+            logger.error("a dynamics work process died; starting a new one")
+            raise ApiError(503, "busy", f"the work was interrupted; retry in {RETRY_AFTER_S} s.",
+                           {"retry-after": str(RETRY_AFTER_S)}) from None
+        finally:
+            # A job that ended (answer or error) leaves its process reusable; one stopped at the deadline, cut off
+            # by a cancelled request or whose process died does not.
+            if not future.done() or future.cancelled() or isinstance(future.exception(), BrokenProcessPool):
+                self._kill(executor)
+                self.free.append(self._new())
+            else:
+                self.free.append(executor)
