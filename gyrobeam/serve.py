@@ -17,8 +17,8 @@ from gyrobase.numbers import argparse_number
 from surrogate._cli import add_serve_options, add_store_options, serve_from_args
 from surrogate.errors import ServiceError, SurrogateError
 
-from gyrobeam.service_work import (DYNAMICS_SETTINGS_ENV, MAX_REGION_POINTS, MAX_YIELD_SAMPLES, WORK_DEADLINE_S,
-                                   WORK_WAIT_S, DynamicsSettings)
+from gyrobeam.service_work import (DYNAMICS_SETTINGS_ENV, MAX_CHIP_TEMPERATURES, MAX_REGION_POINTS, STARTUP_S,
+                                   WORK_DEADLINE_S, WORK_WAIT_S, DynamicsSettings)
 
 __all__ = ["main", "build_parser"]
 
@@ -37,7 +37,7 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
         prog=prog, description="Serve the stiffness surrogates and the dynamics they feed as a JSON HTTP API "
                                f"(see /docs): the surrogate service's routes, POST /v1/regions (at most "
                                f"{MAX_REGION_POINTS} operating points) and POST /v1/yield (at most "
-                               f"{MAX_YIELD_SAMPLES} chips). Stop with Ctrl-C. Example: {prog} --port 8750 "
+                               f"{MAX_CHIP_TEMPERATURES} chips x operating temperatures). Stop with Ctrl-C. Example: {prog} --port 8750 "
                                "--device-dir data/wafers")
     add_store_options(parser)
     add_serve_options(parser)
@@ -46,8 +46,8 @@ def build_parser(prog: str = PROG) -> argparse.ArgumentParser:
                              "(default: shipped devices only)")
     parser.add_argument("--work-deadline", type=_deadline, default=WORK_DEADLINE_S, metavar="SECONDS",
                         help=f"longest work of one dynamics request; past it the work is stopped and answered 504 "
-                             f"(default {WORK_DEADLINE_S:g}; with the {WORK_WAIT_S:g} s a request may wait for a "
-                             "process, below --response-timeout)")
+                             f"(default {WORK_DEADLINE_S:g}; with the {WORK_WAIT_S + STARTUP_S:g} s a request may "
+                             "wait for a slot and a process, below --response-timeout)")
     parser.set_defaults(func=_serve)
     return parser
 
@@ -60,10 +60,12 @@ def _serve(args: argparse.Namespace) -> int:
         device_dir = str(args.device_dir.resolve())
 
     def prepare(settings: Any, limits: Any) -> None:
-        if args.work_deadline + WORK_WAIT_S >= limits.response_timeout_s:
-            raise ServiceError(f"--work-deadline {args.work_deadline:g} s plus the {WORK_WAIT_S:g} s a request may "
-                               f"wait must stay below --response-timeout {limits.response_timeout_s:g} s, or an "
-                               "answer could be cut off; lower the one or raise the other.")
+        waits = WORK_WAIT_S + STARTUP_S
+        if args.work_deadline + waits >= limits.response_timeout_s:
+            raise ServiceError(f"--work-deadline {args.work_deadline:g} s plus the {waits:g} s a request may wait (for "
+                               f"a slot and a process) must stay below --response-timeout "
+                               f"{limits.response_timeout_s:g} s, or an answer could be cut off; lower the one or "
+                               "raise the other.")
         os.environ[DYNAMICS_SETTINGS_ENV] = DynamicsSettings(device_dir, args.work_deadline).to_json()
 
     return serve_from_args(args, app_factory="gyrobeam.service:worker_app", prepare=prepare)

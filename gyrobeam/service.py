@@ -30,9 +30,9 @@ from fastapi.responses import Response
 from pydantic import BaseModel, ConfigDict, Field, StrictBool
 
 from gyrobeam.service_work import (DEFAULT_DEVICE, DEFAULT_SURROGATE, DEFAULT_TARGET_HALF_WIDTH, DYNAMICS_SETTINGS_ENV,
-                                   MAX_REGION_POINTS, MAX_REGIONS_BODY_BYTES, MAX_REGIONS_COMMAS, MAX_SEED,
-                                   MAX_WORK_WAITING, MAX_YIELD_BODY_BYTES, MAX_YIELD_COMMAS, MAX_YIELD_SAMPLES,
-                                   MIN_TARGET_HALF_WIDTH, WORK_PROCESSES, WORK_WAIT_S, DynamicsSettings, WorkPool,
+                                   MAX_CHIP_TEMPERATURES, MAX_REGION_POINTS, MAX_REGIONS_BODY_BYTES,
+                                   MAX_REGIONS_COMMAS, MAX_SEED, MAX_WORK_WAITING, MAX_YIELD_BODY_BYTES,
+                                   MAX_YIELD_COMMAS, WORK_PROCESSES, WORK_WAIT_S, DynamicsSettings, WorkPool,
                                    regions_job, yield_job)
 from surrogate.service import Admission, Device, ErrorBody, FrontDoor, HeavyRoute, json_body, no_query
 from surrogate.service import create_app as create_surrogate_app
@@ -100,11 +100,14 @@ class YieldRequest(BaseModel):
     va_V: float = Field(description="AC drive amplitude V_A in V, > 0")
     theta_deg: float = Field(default=0.0, description="nominal θ in degrees where the spread does not spread it")
     force_law: Literal["taylor", "exact"] = "taylor"
-    samples: int | None = Field(default=None, ge=1, le=MAX_YIELD_SAMPLES, description="exactly this many chips")
+    samples: int | None = Field(default=None, ge=1, le=MAX_CHIP_TEMPERATURES,
+                                description=f"exactly this many chips; chips x operating temperatures at most "
+                                            f"{MAX_CHIP_TEMPERATURES}")
     target_half_width: float | None = Field(
-        default=None, ge=MIN_TARGET_HALF_WIDTH, lt=0.5,
+        default=None, gt=0, lt=0.5,
         description=f"double the sample from 256 until the Wilson 95 % half-width is at most this (default "
-                    f"{DEFAULT_TARGET_HALF_WIDTH} when samples is not given)")
+                    f"{DEFAULT_TARGET_HALF_WIDTH} when samples is not given); the most chips it can need, times "
+                    f"the operating temperatures, at most {MAX_CHIP_TEMPERATURES}")
     seed: int = Field(default=0, ge=0, le=MAX_SEED, description="seed of the Sobol' scrambling")
     spread: dict[str, Any] | None = Field(default=None, description="replaces the device's [process.spread]")
     operating: dict[str, Any] | None = Field(default=None, description="replaces the device's [process.operating]")
@@ -169,21 +172,28 @@ def create_app(settings: ServiceSettings | None = None, dynamics: DynamicsSettin
         body = await pool.run(job, await json_body(request))
         return Response(body, media_type="application/json", headers=HEADERS)
 
-    @app.post("/v1/regions", response_model=None,
+    @app.post("/v1/regions", response_model=None, summary="Regions A-D of a batch of operating points",
+              description=f"Regions A-D, jumps (Ω and Hz), largest drive amplitude and pull-in amplitude of up to "
+                          f"{MAX_REGION_POINTS} operating points (the batched engine). Work at most the service's "
+                          "deadline (504 past it).",
               responses={200: {"model": Regions, "description": "the region of every point"}, **_RESPONSES},
               openapi_extra={"requestBody": {"required": True, "content": {"application/json": {
                   "schema": RegionsRequest.model_json_schema()}}}})
     async def regions(request: Request) -> Response:
-        """Regions A-D, jumps (Ω and Hz), largest drive amplitude and pull-in amplitude of up to 2,000
+        """Regions A-D, jumps (Ω and Hz), largest drive amplitude and pull-in amplitude of a batch of
         operating points (the batched engine; docs/guide/service.rst)."""
         return await answered(regions_job, request)
 
-    @app.post("/v1/yield", response_model=None,
+    @app.post("/v1/yield", response_model=None, summary="Yield of a process spread at one operating point",
+              description=f"The yield of the device's process spread at one (V_D, V_A) with its Wilson 95 % "
+                          f"interval, failures by spec, worst chips and the failure ranking (the fields of "
+                          f"`dynamics yield --json`); chips x operating temperatures at most "
+                          f"{MAX_CHIP_TEMPERATURES}. Work at most the service's deadline (504 past it).",
               responses={200: {"model": YieldAnswer, "description": "the yield and its interval"}, **_RESPONSES},
               openapi_extra={"requestBody": {"required": True, "content": {"application/json": {
                   "schema": YieldRequest.model_json_schema()}}}})
     async def wafer_yield(request: Request) -> Response:
-        """The yield of the device's process spread at one (V_D, V_A), at most 2,048 chips (docs/guide/service.rst)."""
+        """The yield of the device's process spread at one (V_D, V_A) (docs/guide/service.rst)."""
         return await answered(yield_job, request)
 
     app.state.work_pool = pool

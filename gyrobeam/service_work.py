@@ -8,8 +8,8 @@ so its trust policy, signatures and refusals are those of the stiffness endpoint
 device or a file of the ``--device-dir`` the server was started with, never a path from a request.
 
 Bounds (each stated in the refusal): at most :data:`MAX_REGION_POINTS` operating points per regions
-request, at most :data:`MAX_YIELD_SAMPLES` chips per yield (``samples``, or ``target_half_width`` at least
-:data:`MIN_TARGET_HALF_WIDTH`, which the stopping rule meets by then), and every request's work at most
+request, at most :data:`MAX_CHIP_TEMPERATURES` chips × operating temperatures per yield (``samples``, or
+the most chips the stopping rule can need for ``target_half_width``), and every request's work at most
 the work deadline (:data:`WORK_DEADLINE_S` by default): a job past it is stopped (its process killed and
 replaced) and answered 504. This module imports no web framework and loads dynamics only in the work
 processes.
@@ -37,13 +37,11 @@ logger = logging.getLogger("gyrobeam.service")
 #: Operating points of one regions request (the batched engine takes 1-5 ms a point on a 2-core machine,
 #: after about a second of set-up: a full request is a few seconds of work).
 MAX_REGION_POINTS = 2_000
-#: Chips of one yield request (about 8 ms a chip at three operating temperatures on a loaded 2-core
-#: machine: a full request is about 15 s, inside the default work deadline).
-MAX_YIELD_SAMPLES = 2_048
-#: Smallest ``target_half_width``: the Wilson 95 % half-width at the worst yield (1/2) after
-#: MAX_YIELD_SAMPLES chips is 0.0216 (tests/test_service_dynamics.py computes it), so the stopping rule
-#: (doubling from 256) meets any target at least this within the bound.
-MIN_TARGET_HALF_WIDTH = 0.022
+#: Chip-temperature points of one yield request: chips times the operating temperatures each chip is
+#: analysed at (about 2.5 ms a point on a loaded 2-core machine, so a full request is about 10 s of work,
+#: inside the default work deadline). With ``target_half_width`` the bound holds for the worst case of the
+#: stopping rule (:func:`worst_case_chips`).
+MAX_CHIP_TEMPERATURES = 4_096
 #: The stopping rule's target when a yield request gives neither ``samples`` nor ``target_half_width``
 #: (met by 512 chips at the latest).
 DEFAULT_TARGET_HALF_WIDTH = 0.05
@@ -51,10 +49,13 @@ DEFAULT_TARGET_HALF_WIDTH = 0.05
 WORK_PROCESSES = 2
 MAX_WORK_WAITING = 8
 WORK_WAIT_S = 5.0
-#: Default deadline of one request's work, in seconds (``gyrobeam serve --work-deadline``). Waiting plus
-#: work stays inside the connection's response deadline (30 s by default), so an admitted request is
-#: answered or refused, never cut off.
-WORK_DEADLINE_S = 20.0
+#: Longest wait for a work process to start (spawn, import numpy, scipy and dynamics: 1-3 s on a 2-core
+#: machine); a request that finds none started by then is answered 503 with Retry-After.
+STARTUP_S = 8.0
+#: Default deadline of one request's work, in seconds (``gyrobeam serve --work-deadline``). Waiting for a
+#: slot and for a process plus the work stays inside the connection's response deadline (30 s by default),
+#: so an admitted request is answered or refused, never cut off.
+WORK_DEADLINE_S = 15.0
 #: Largest bodies: 4 arrays of MAX_REGION_POINTS numbers of up to 25 characters, and a yield's tables.
 MAX_REGIONS_BODY_BYTES = 262_144
 MAX_YIELD_BODY_BYTES = 65_536
@@ -252,24 +253,23 @@ def regions_job(catalogue: Catalogue, settings: DynamicsSettings, raw: bytes) ->
 def yield_job(catalogue: Catalogue, settings: DynamicsSettings, raw: bytes) -> bytes:
     """``POST /v1/yield``: the yield of the device's process spread at one operating point."""
     from dynamics.analysis.wafer_yield import yield_estimate
+    from dynamics.core.stiffness import stiffness_device
+    from dynamics.jsonio import json_ready
 
     data = json_object(raw, '{"device": "...", "vd_V": 30, "va_V": 16, "samples": 256}')
     check_keys(data, YIELD_KEYS, ("vd_V", "va_V"))
     vd, va = json_number(data["vd_V"], "vd_V"), json_number(data["va_V"], "va_V")
     theta = json_number(data["theta_deg"], "theta_deg") if "theta_deg" in data else 0.0
-    samples = _whole(data, "samples", 1, MAX_YIELD_SAMPLES)
+    samples = _whole(data, "samples", 1, MAX_CHIP_TEMPERATURES)
     seed = _whole(data, "seed", 0, MAX_SEED) or 0
     target = None
     if data.get("target_half_width") is not None:
         target = json_number(data["target_half_width"], "target_half_width")
-        if not MIN_TARGET_HALF_WIDTH <= target < 0.5:
+        if not 0 < target < 0.5:
             raise ApiError(400, "invalid_parameter", f"target_half_width = {target!r} is not allowed: it must be in "
-                                                     f"[{MIN_TARGET_HALF_WIDTH}, 0.5) (at most {MAX_YIELD_SAMPLES} "
-                                                     "chips per request).")
+                                                     "(0, 0.5).")
     if samples is not None and target is not None:
         raise ApiError(400, "invalid_parameter", "give samples or target_half_width, not both.")
-    if samples is None and target is None:
-        target = DEFAULT_TARGET_HALF_WIDTH
     law = _force_law(data)
     overrides: dict[str, Any] = {}
     process = {k: t for k in ("spread", "operating") if (t := _table(data, k)) is not None}
@@ -285,11 +285,39 @@ def yield_job(catalogue: Catalogue, settings: DynamicsSettings, raw: bytes) -> b
         if not (math.isfinite(v) and v > 0):
             raise ApiError(422, "invalid_value", f"{name} = {v!r} is not allowed: a voltage > 0 (the yield needs a "
                                                  "DC bias and an AC drive).")
+    n_temperatures = len(device.operating.temperatures_K)
+    chips = samples if samples is not None else worst_case_chips(target or DEFAULT_TARGET_HALF_WIDTH)
+    if chips * n_temperatures > MAX_CHIP_TEMPERATURES:
+        asked = f"samples = {samples}" if samples is not None else (
+            f"target_half_width = {target or DEFAULT_TARGET_HALF_WIDTH!r} (up to {chips} chips by the stopping rule)")
+        raise ApiError(400, "invalid_parameter", f"{asked} at {n_temperatures} operating temperature(s) is "
+                                                 f"{chips * n_temperatures} chip-temperatures; at most "
+                                                 f"{MAX_CHIP_TEMPERATURES} per request (fewer samples, a wider "
+                                                 "target, or fewer [process.operating] temperatures).")
+    if samples is None and target is None:
+        target = DEFAULT_TARGET_HALF_WIDTH
     model = _model(catalogue, device, _text(data, "surrogate", DEFAULT_SURROGATE), vd_V=vd, va_V=va,
                    theta_deg=theta, temperature_K=device.operating.reference_K, omega_z_rad_per_s=0.0)
     result = yield_estimate(model, device.spread, device.operating, device.spec, vd_V=vd, va_V=va, seed=seed,
                             n_samples=samples, target_half_width=target, force_law=law)
-    return json.dumps(result.to_dict(), allow_nan=False).encode("utf-8") + b"\n"
+    # The fields of `dynamics yield --json` (dynamics.cli.output.emit), a missing value (NaN) as null.
+    payload = {**result.to_dict(), "device": model.params.device_record,
+               "stiffness_device": stiffness_device(model.stiffness)}
+    return json.dumps(json_ready(payload), allow_nan=False).encode("utf-8") + b"\n"
+
+
+def worst_case_chips(target_half_width: float) -> int:
+    """The most chips the stopping rule (:func:`dynamics.analysis.population.estimate_yield`: blocks
+    doubling from 256) can draw for `target_half_width`: the first block size whose Wilson 95 % half-width
+    at a pass fraction of 1/2, the widest for a given number of chips, is at most the target."""
+    from dynamics.analysis.population import CONFIDENCE, FIRST_BLOCK, MAX_SAMPLES, wilson_interval
+
+    n = FIRST_BLOCK
+    while True:
+        lo, hi = wilson_interval(n // 2, n, CONFIDENCE)
+        if 0.5 * (hi - lo) <= target_half_width or n >= MAX_SAMPLES:  # (where the rule stops in any case)
+            return n
+        n *= 2
 
 
 # --------------------------------------------------------------------------- the work processes
@@ -339,21 +367,22 @@ def _warm() -> int:
 
 class WorkPool:
     """:data:`WORK_PROCESSES` single-process executors, one job each at a time (the front door admits at
-    most that many), so a job past the deadline is stopped by killing its own process only."""
+    most that many), so a job past the deadline is stopped by killing its own process only. The deadline
+    counts the job's own work: a request first waits (at most :data:`STARTUP_S`) for its process to have
+    started and imported dynamics, so a replaced process does not spend the next request's deadline."""
 
     def __init__(self, settings: ServiceSettings, dynamics: DynamicsSettings) -> None:
         self.settings, self.dynamics = settings, dynamics
-        self.free: list[Any] = []
+        self.free: list[tuple[Any, Any]] = []  # (executor, future of its start-up)
 
-    def _new(self) -> Any:
+    def _new(self) -> tuple[Any, Any]:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
         executor = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"),
                                        initializer=_start_work_process,
                                        initargs=(self.settings.to_json(), self.dynamics.to_json(), os.getpid()))
-        executor.submit(_warm)  # start the process (and its imports) now, not at the first request
-        return executor
+        return executor, executor.submit(_warm)  # start the process (and its imports) now, not at a request
 
     def start(self) -> None:
         """Start the processes now, from the calling thread (which PR_SET_PDEATHSIG ties them to)."""
@@ -368,15 +397,21 @@ class WorkPool:
         executor.shutdown(wait=False, cancel_futures=True)
 
     async def run(self, job: Any, raw: bytes) -> bytes:
-        """`job` on `raw` in a free process, within the deadline (504 past it, 503 if the process died)."""
+        """`job` on `raw` in a free process, within the deadline (504 past it, 503 if the process died or
+        did not start)."""
         from concurrent.futures.process import BrokenProcessPool
 
-        executor = self.free.pop() if self.free else self._new()
-        future = asyncio.get_running_loop().run_in_executor(executor, _in_work_process, job, raw)
+        executor, ready = self.free.pop() if self.free else self._new()
+        future: Any = None
         try:
+            await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(ready)), STARTUP_S)
+            future = asyncio.get_running_loop().run_in_executor(executor, _in_work_process, job, raw)
             body: bytes = await asyncio.wait_for(future, self.dynamics.deadline_s)
             return body
         except asyncio.TimeoutError:
+            if future is None:
+                raise ApiError(503, "busy", f"the work processes are starting; retry in {RETRY_AFTER_S} s.",
+                               {"retry-after": str(RETRY_AFTER_S)}) from None
             logger.warning("dynamics work stopped at its deadline of %g s", self.dynamics.deadline_s)
             raise ApiError(504, "deadline_exceeded", f"the work took longer than the service's deadline of "
                                                      f"{self.dynamics.deadline_s:g} s and was stopped; ask for fewer "
@@ -386,10 +421,19 @@ class WorkPool:
             raise ApiError(503, "busy", f"the work was interrupted; retry in {RETRY_AFTER_S} s.",
                            {"retry-after": str(RETRY_AFTER_S)}) from None
         finally:
-            # A job that ended (answer or error) leaves its process reusable; one stopped at the deadline, cut off
-            # by a cancelled request or whose process died does not.
-            if not future.done() or future.cancelled() or isinstance(future.exception(), BrokenProcessPool):
-                self._kill(executor)
-                self.free.append(self._new())
-            else:
-                self.free.append(executor)
+            self.free.append(self._after(executor, ready, future))
+
+    def _after(self, executor: Any, ready: Any, future: Any) -> tuple[Any, Any]:
+        """The process to keep after a request: the same one if its job ended (an answer or an error) or
+        it is still starting; a new one if it died, or its job was stopped at the deadline or cut off by a
+        cancelled request (then it is killed)."""
+        from concurrent.futures.process import BrokenProcessPool
+
+        if future is None:
+            broken = ready.done() and ready.exception() is not None
+        else:
+            broken = not future.done() or future.cancelled() or isinstance(future.exception(), BrokenProcessPool)
+        if not broken:
+            return executor, ready
+        self._kill(executor)
+        return self._new()

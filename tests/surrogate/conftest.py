@@ -115,7 +115,7 @@ def closed_form() -> Callable[..., tuple[np.ndarray, np.ndarray]]:
 
 # --------------------------------------------------------------------------- the HTTP service as a process
 class Server:
-    """A running ``python -m surrogate serve`` process: ``port``, ``log()`` (its stderr so far)."""
+    """A running ``python -m surrogate serve`` (or ``gyrobeam serve``) process: ``port``, ``log()`` (its stderr so far)."""
 
     def __init__(self, proc, port: int, log_path: Path) -> None:
         self.proc, self.port, self.log_path = proc, port, log_path
@@ -126,7 +126,8 @@ class Server:
 
 @pytest.fixture(scope="module")
 def start_server(tmp_path_factory):
-    """Factory ``start_server(*serve_args, nofile=None) -> Server`` (``--port 0`` on 127.0.0.1); every
+    """Factory ``start_server(*serve_args, nofile=None, command=("surrogate", "serve")) -> Server`` (``--port 0``
+    on 127.0.0.1; ``command=("gyrobeam", "serve")`` for the service with the dynamics endpoints); every
     server is stopped with SIGTERM at the end of the module and must exit 0."""
     import os
     import resource
@@ -136,7 +137,8 @@ def start_server(tmp_path_factory):
     started = []
     home = tmp_path_factory.mktemp("server-home")
 
-    def start(*args: str, nofile: int | None = None, env: dict | None = None) -> Server:
+    def start(*args: str, nofile: int | None = None, env: dict | None = None,
+              command: tuple[str, ...] = ("surrogate", "serve")) -> Server:
         log_path = tmp_path_factory.mktemp("server-log") / "stderr.txt"
         environment = {k: v for k, v in os.environ.items() if not k.startswith("GYROBEAM_")}
         environment.update(HOME=str(home), XDG_DATA_HOME=str(home / "xdg"), **(env or {}))
@@ -146,7 +148,7 @@ def start_server(tmp_path_factory):
                 resource.setrlimit(resource.RLIMIT_NOFILE, (nofile, nofile))
 
         with open(log_path, "w") as log:
-            proc = subprocess.Popen([sys.executable, "-m", "surrogate", "serve", "--host", "127.0.0.1", "--port", "0",
+            proc = subprocess.Popen([sys.executable, "-m", *command, "--host", "127.0.0.1", "--port", "0",
                                      *args], stdout=subprocess.PIPE, stderr=log, text=True, env=environment,
                                     preexec_fn=limit)
         line = proc.stdout.readline()
