@@ -232,7 +232,8 @@ def regions_job(catalogue: Catalogue, settings: DynamicsSettings, raw: bytes) ->
     arrays = {k: np.broadcast_to(np.asarray(v, dtype=float), (n,)) for k, v in points.items()}
     model = _model(catalogue, device, _text(data, "surrogate", DEFAULT_SURROGATE), extrapolate=extrapolate,
                    omega_z_rad_per_s=omega_z, **{k: float(a[0]) for k, a in arrays.items()})
-    batch = nondim_batch(model, **arrays)
+    batch = nondim_batch(model, vd_V=arrays["vd_V"], va_V=arrays["va_V"], theta_deg=arrays["theta_deg"],
+                         temperature_K=arrays["temperature_K"])
     result = classify(batch, force_law=law)
     f_x_Hz = batch.flat().fields["omega_x_rad_per_s"] / (2 * np.pi)
     payload = {"schema": "gyrobeam/regions", "schema_version": 1, "device": model.params.device_record,

@@ -205,3 +205,36 @@ def test_no_dynamics_module_imports_fem():
             bad += [f"{path.relative_to(DYNAMICS.parent)}:{node.lineno} imports {n}" for n in names
                     if n.split(".")[0] in ("fem", "skfem")]
     assert bad == [], "\n".join(bad)
+
+
+# ---------------------------------------------------------------------------------------------------
+# The service: surrogate serves stiffness only; the dynamics endpoints are built above all three
+# (gyrobeam.service), and its front process stays light
+# ---------------------------------------------------------------------------------------------------
+
+SURROGATE = Path(__file__).resolve().parents[1] / "surrogate"
+
+
+def test_no_surrogate_module_imports_dynamics_or_the_layer_above():
+    """AST of every surrogate module, at any depth: no import of dynamics, fem or gyrobeam (the service
+    with the dynamics endpoints is gyrobeam.service, built on surrogate.service, never the other way)."""
+    bad = []
+    for path in sorted(SURROGATE.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])
+            bad += [f"{path.relative_to(SURROGATE.parent)}:{node.lineno} imports {n}" for n in names
+                    if n.split(".")[0] in ("dynamics", "fem", "gyrobeam")]
+    assert bad == [], "\n".join(bad)
+
+
+def test_the_service_front_process_loads_no_dynamics():
+    """Building the whole service (stiffness and dynamics endpoints) loads no dynamics module: its work
+    runs in the work processes (gyrobeam.service_work), so the front process starts quickly."""
+    code = ("import sys, tempfile; from gyrobeam.service import create_app; "
+            "from surrogate.service_work import ServiceSettings; "
+            "create_app(ServiceSettings(store=tempfile.mkdtemp())).openapi(); "
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('dynamics', 'fem', 'skfem')); "
+            "print(','.join(bad)); sys.exit(1 if bad else 0)")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, f"the service loaded {proc.stdout.strip()} {proc.stderr[-500:]}"

@@ -39,9 +39,13 @@ def _problems(parser: argparse.ArgumentParser, path: str) -> list[str]:
     return out
 
 
-@pytest.mark.parametrize("package", sorted(CLIS))
+#: Commands of the ``gyrobeam`` dispatcher beside the three packages' (the same standards).
+GYROBEAM_COMMANDS = {"serve": "gyrobeam.serve"}
+
+
+@pytest.mark.parametrize("package", sorted({**CLIS, **GYROBEAM_COMMANDS}))
 def test_every_subcommand_and_option_is_explained(package):
-    parser = importlib.import_module(CLIS[package]).build_parser()
+    parser = importlib.import_module({**CLIS, **GYROBEAM_COMMANDS}[package]).build_parser()
     problems = [p for path, leaf in _leaves(parser, package) for p in _problems(leaf, path)]
     assert problems == []
 

@@ -115,10 +115,10 @@ def test_yield_equals_a_direct_yield_estimate_call(server, http):
 
 
 def test_yield_overrides_replace_the_devices_tables(server, http):
-    """A request's ``spread`` replaces [process.spread] and ``spec`` keys replace [spec] keys. A falsifiable
-    consequence: at (30, 16) V the θ window fails at both ends (tests/dynamics: the yield's known answer), so
-    with θ fixed at the nominal 0° every chip is the nominal one, which passes; and a spec allowing only
-    region A fails every chip (the nominal chip is in B there)."""
+    """A request's ``spread`` replaces [process.spread] whole and ``spec`` keys replace [spec] keys. Falsifiable
+    consequences at (30, 16) V, where about half the wafer's chips fail (C or D): with the spread replaced by θ
+    fixed at 0°, the Q spread is gone too and every chip is the nominal one, which passes (region B); a spec
+    allowing only region A fails every chip, and keeps the device's other spec keys."""
     base = {"device": WAFER, "vd_V": 30, "va_V": 16, "samples": 8}
     status, _, fixed = _post(http, server.port, "/v1/yield",
                              {**base, "spread": {"theta_deg": {"distribution": "fixed", "value": 0.0}}})
