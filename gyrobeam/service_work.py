@@ -34,12 +34,11 @@ from surrogate.store import validate_name
 
 logger = logging.getLogger("gyrobeam.service")
 
-#: Operating points of one regions request (the batched engine takes 1-5 ms a point on a 2-core machine,
-#: after about a second of set-up: a full request is a few seconds of work).
+#: Operating points of one regions request: a full one is a few seconds of work (docs/guide/timings.rst).
 MAX_REGION_POINTS = 2_000
 #: Chip-temperature points of one yield request: chips times the operating temperatures each chip is
-#: analysed at (about 2.5 ms a point on a loaded 2-core machine, so a full request is about 10 s of work,
-#: inside the default work deadline). With ``target_half_width`` the bound holds for the worst case of the
+#: analysed at. A full request is about 10 s of work on a loaded 2-core machine (docs/guide/timings.rst),
+#: inside the default work deadline. With ``target_half_width`` the bound holds for the worst case of the
 #: stopping rule (:func:`worst_case_chips`).
 MAX_CHIP_TEMPERATURES = 4_096
 #: The stopping rule's target when a yield request gives neither ``samples`` nor ``target_half_width``
