@@ -1,4 +1,4 @@
-"""The README's commands stay true: every `gyrobeam PKG ...` line parses with that package's real CLI, and its
+"""The README's commands stay true: every `gyrobeam PKG ...` line (and `gyrobeam serve ...`) parses with its real CLI, and its
 blocks run as written in a new shell whose PATH holds the venv's `bin` (what `. .venv/bin/activate` does)."""
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import pytest
 from gyrobeam import COMMANDS
 
 README = Path(__file__).resolve().parents[1] / "README.md"
-COMMAND = re.compile(r"^\s*gyrobeam (fem|surrogate|dynamics) (.+?)\s*(#.*)?$")
+COMMAND = re.compile(r"^\s*gyrobeam (fem|surrogate|dynamics|serve) (.+?)\s*(#.*)?$")
 #: Everyday commands the run-as-written test leaves out: minutes of work, a server that runs until stopped, or
 #: the output of one of those. Each of them still parses (test_readme_command_parses).
 LONG = ("campaign run data/campaigns/paper.toml", "campaign status out/paper", "serve ", "report ",
