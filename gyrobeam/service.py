@@ -56,7 +56,9 @@ class RegionsRequest(BaseModel):
     vd_V: RegionPoints = Field(description="DC bias V_D in V, > 0")
     va_V: RegionPoints = Field(description="AC drive amplitude V_A in V, > 0")
     theta_deg: RegionPoints = Field(default=0.0, description="inclination θ in degrees, inside the surrogate's domain")
-    temperature_K: RegionPoints = Field(default=300.0, description="temperature in K, inside the surrogate's domain")
+    temperature_K: RegionPoints | None = Field(
+        default=None, description="temperature in K, inside the surrogate's domain (default: the device's "
+                                  "[process.operating] reference_K, 300 K unless it says otherwise)")
     omega_z_rad_per_s: float = Field(default=50.0, description="angular rate in rad/s")
     force_law: Literal["taylor", "exact"] = Field(default="taylor", description="comb forces averaged")
     extrapolate: StrictBool = Field(default=False, description="allow (θ, T) outside the surrogate's domain")

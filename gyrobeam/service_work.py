@@ -166,7 +166,7 @@ def find_device(name: str, device_dir: str | None) -> Any:
     from gyrobase.device import device_from_dict, load_device, shipped_devices
     from gyrobase.errors import DeviceError
 
-    if not isinstance(name, str) or validate_device_name(name) is None:
+    if not isinstance(name, str) or not _is_name(name):
         raise ApiError(400, "invalid_parameter", f"device = {shown(str(name), 70)} is not allowed: a device name (1-64 "
                                                  "letters, digits, '-' or '_'), not a path.")
     if name in shipped_devices():
@@ -183,11 +183,12 @@ def find_device(name: str, device_dir: str | None) -> Any:
     raise ApiError(404, "unknown_device", f"no device named {name!r} in {where}.")
 
 
-def validate_device_name(name: str) -> str | None:
+def _is_name(name: str) -> bool:
+    """Whether `name` follows the name rule of devices and surrogates (1-64 letters, digits, '-', '_')."""
     try:
-        return validate_name(name)
+        return bool(validate_name(name))
     except InvalidReferenceError:
-        return None
+        return False
 
 
 def load_surrogate(catalogue: Catalogue, ref: str) -> Any:
@@ -220,13 +221,13 @@ def regions_job(catalogue: Catalogue, settings: DynamicsSettings, raw: bytes) ->
     data = json_object(raw, '{"vd_V": [...], "va_V": [...], "theta_deg": [...], "temperature_K": [...]}')
     check_keys(data, REGIONS_KEYS, ("vd_V", "va_V"))
     points = {k: json_numbers(data[k], k, MAX_REGION_POINTS) for k in _POINT_KEYS if k in data}
-    points.setdefault("theta_deg", 0.0)
-    points.setdefault("temperature_K", 300.0)
     counts = {k: len(v) if isinstance(v, list) else 1 for k, v in points.items()}
     check_counts(counts, MAX_REGION_POINTS)
     omega_z = json_number(data["omega_z_rad_per_s"], "omega_z_rad_per_s") if "omega_z_rad_per_s" in data else 50.0
     law, extrapolate = _force_law(data), _flag(data, "extrapolate")
     device = find_device(_text(data, "device", DEFAULT_DEVICE), settings.device_dir)
+    points.setdefault("theta_deg", 0.0)                                    # the nominal, vertical sidewall
+    points.setdefault("temperature_K", device.operating.reference_K)      # the device's reference temperature
     n = max(counts.values())
     arrays = {k: np.broadcast_to(np.asarray(v, dtype=float), (n,)) for k, v in points.items()}
     model = _model(catalogue, device, _text(data, "surrogate", DEFAULT_SURROGATE), extrapolate=extrapolate,

@@ -244,16 +244,16 @@ def _plots(args: argparse.Namespace, surrogate: Any, reference: Any) -> list[Pat
 
 
 def _serve(args: argparse.Namespace) -> int:
-    print(f"{PROG} serve: the stiffness endpoints only; 'gyrobeam serve' (same options) adds the dynamics "
-          "endpoints /v1/regions and /v1/yield", file=sys.stderr)
-    return serve_from_args(args)
+    return serve_from_args(args, note="the stiffness endpoints only; 'gyrobeam serve' (same options) adds the "
+                                      "dynamics endpoints /v1/regions and /v1/yield")
 
 
-def serve_from_args(args: argparse.Namespace, app_factory: str | None = None, prepare: Any = None) -> int:
+def serve_from_args(args: argparse.Namespace, app_factory: str | None = None, prepare: Any = None,
+                    note: str | None = None) -> int:
     """Run the service the options of :func:`add_serve_options` describe, until SIGINT/SIGTERM (status 0).
     `app_factory` (``module:function``) builds each process's application (default the surrogate
     service's); `prepare(settings, limits)`, if given, checks the caller's own options once the limits are
-    known, before the port is bound."""
+    known, before the port is bound; `note` is one line on stderr once it serves."""
     from surrogate.limits import Limits, connection_cap
     from surrogate.server import APP_FACTORY, bind, serve
     from surrogate.service import ServiceSettings
@@ -276,6 +276,8 @@ def serve_from_args(args: argparse.Namespace, app_factory: str | None = None, pr
     print(f"serving built-in, shipped and user store {user.root} ({user.chosen}) with {args.workers} worker(s), "
           f"at most {limits.max_connections} connections each, backlog {backlog}, on http://{shown_host}:{port}",
           flush=True)
+    if note is not None:
+        print(f"{PROG} serve: {note}", file=sys.stderr, flush=True)
     serve(settings, sock, limits, workers=args.workers, access_log=not args.no_access_log,
           max_restarts=args.max_restarts, app_factory=app_factory or APP_FACTORY)
     return 0

@@ -238,6 +238,37 @@ def test_work_past_the_deadline_is_stopped_and_answered_504(start_server, http):
     assert "Traceback" not in server.log()
 
 
+@pytest.mark.slow  # about 15 s: a server of its own, ten requests held at their deadline
+def test_dynamics_requests_beyond_their_bound_are_answered_503_while_health_answers(start_server, http):
+    """2 dynamics requests in flight and 8 waiting (WORK_PROCESSES, MAX_WORK_WAITING): the next is answered 503
+    with Retry-After at once, /health within a second, and the stiffness eval still answers."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from gyrobeam.service_work import MAX_WORK_WAITING, WORK_PROCESSES
+
+    server = start_server("--work-deadline", "3", "--no-access-log", command=("gyrobeam", "serve"))
+    _wait_for_work_processes(server.port)
+    heavy = {"vd_V": 30, "va_V": 16, "samples": MAX_CHIP_TEMPERATURES,
+             "spread": {"theta_deg": {"distribution": "uniform", "low": -1, "high": 1}}}
+    with ThreadPoolExecutor(WORK_PROCESSES + MAX_WORK_WAITING) as pool:
+        held = [pool.submit(_post, http, server.port, "/v1/yield", heavy)
+                for _ in range(WORK_PROCESSES + MAX_WORK_WAITING)]
+        time.sleep(1.5)  # all of them admitted or waiting
+        started = time.monotonic()
+        status, headers, answer = _post(http, server.port, "/v1/regions", {"vd_V": 30, "va_V": 16})
+        refused_in = time.monotonic() - started
+        health_started = time.monotonic()
+        health = http(server.port, "GET", "/health", timeout=2.0)[0]
+        health_in = time.monotonic() - health_started
+        evaluated = http(server.port, "GET", "/surrogates/zhang2022/1/eval?theta_deg=1&temperature_K=300")[0]
+        outcomes = sorted(f.result()[0] for f in held)
+    # Tolerances: a refusal and /health are answered on the loop, within 1 s even on a loaded machine.
+    assert status == 503 and answer["error"]["type"] == "busy" and headers["retry-after"] == "1", answer
+    assert refused_in < 1.0 and health == 200 and health_in < 1.0 and evaluated == 200
+    # The held ones end at their deadline (504) or, for those still waiting after 5 s, refused (503): none hangs.
+    assert set(outcomes) <= {503, 504} and outcomes.count(504) >= WORK_PROCESSES, outcomes
+
+
 def test_the_deadline_must_fit_in_the_response_deadline():
     """A work deadline that waiting plus work would push past the connection's response deadline is
     refused in one line before the port is bound."""
@@ -246,11 +277,16 @@ def test_the_deadline_must_fit_in_the_response_deadline():
     assert main(["serve", "--port", "0", "--work-deadline", "22", "--response-timeout", "30"]) == 1
 
 
-def test_surrogate_serve_points_at_gyrobeam_serve_for_the_dynamics_endpoints(capsys):
+def test_surrogate_serve_points_at_gyrobeam_serve_for_the_dynamics_endpoints(start_server, capsys):
+    """In its --help and in one line on stderr when it serves."""
     from surrogate._cli import main
 
     assert main(["serve", "--help"]) == 0
     assert "'gyrobeam serve' adds the dynamics endpoints" in " ".join(capsys.readouterr().out.split())
+    lines = start_server("--no-access-log").log().splitlines()
+    assert [line for line in lines if "gyrobeam serve" in line] == [
+        "python -m surrogate serve: the stiffness endpoints only; 'gyrobeam serve' (same options) adds the dynamics "
+        "endpoints /v1/regions and /v1/yield"]
 
 
 def test_regions_answers_use_null_never_nan(server, http):
