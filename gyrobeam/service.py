@@ -47,14 +47,28 @@ Region = Literal["A", "B", "C", "D", "-"]
 RegionPoints = Annotated[list[float], Field(min_length=1, max_length=MAX_REGION_POINTS)] | float
 
 
+class RegionPoint(BaseModel):
+    """One operating point of ``points``."""
+
+    model_config = ConfigDict(extra="forbid")
+    vd_V: float = Field(description="DC bias V_D in V, > 0")
+    va_V: float = Field(description="AC drive amplitude V_A in V, > 0")
+    theta_deg: float | None = Field(default=None, description="inclination θ in degrees (default 0)")
+    temperature_K: float | None = Field(default=None, description="temperature in K (default: the device's reference)")
+
+
 class RegionsRequest(BaseModel):
-    """Operating points: equal-length arrays, or some of them a single number (broadcast)."""
+    """Operating points: equal-length arrays (or some of them a single number, broadcast), or ``points``, a
+    list of objects; not both."""
 
     model_config = ConfigDict(extra="forbid")
     device: str = Field(default=DEFAULT_DEVICE, description="a shipped device, or one of the service's --device-dir")
     surrogate: str = Field(default=DEFAULT_SURROGATE, description="NAME[@VERSION], fitted for the device")
-    vd_V: RegionPoints = Field(description="DC bias V_D in V, > 0")
-    va_V: RegionPoints = Field(description="AC drive amplitude V_A in V, > 0")
+    points: Annotated[list[RegionPoint], Field(min_length=1, max_length=MAX_REGION_POINTS)] | None = Field(
+        default=None, description="the operating points as objects, instead of the arrays")
+    vd_V: RegionPoints | None = Field(default=None, description="DC bias V_D in V, > 0 (required without points)")
+    va_V: RegionPoints | None = Field(default=None, description="AC drive amplitude V_A in V, > 0 (required without "
+                                                                "points)")
     theta_deg: RegionPoints = Field(default=0.0, description="inclination θ in degrees, inside the surrogate's domain")
     temperature_K: RegionPoints | None = Field(
         default=None, description="temperature in K, inside the surrogate's domain (default: the device's "

@@ -68,7 +68,7 @@ FORCE_LAWS = ("taylor", "exact")
 DYNAMICS_SETTINGS_ENV = "GYROBEAM_DYNAMICS_SETTINGS"
 
 _POINT_KEYS = ("vd_V", "va_V", "theta_deg", "temperature_K")
-REGIONS_KEYS = ("device", "surrogate", *_POINT_KEYS, "omega_z_rad_per_s", "force_law", "extrapolate")
+REGIONS_KEYS = ("device", "surrogate", *_POINT_KEYS, "points", "omega_z_rad_per_s", "force_law", "extrapolate")
 YIELD_KEYS = ("device", "surrogate", "vd_V", "va_V", "theta_deg", "force_law", "samples", "target_half_width",
               "seed", "spread", "operating", "spec")
 MAX_SEED = 2**31 - 1
@@ -204,6 +204,35 @@ def _model(catalogue: Catalogue, device: Any, surrogate_ref: str, **operating_po
                           **operating_point)
 
 
+def _from_point_list(data: dict[str, Any]) -> dict[str, Any]:
+    """A regions body with ``"points": [{"vd_V": .., "va_V": .., "theta_deg": .., "temperature_K": ..}, ...]``
+    as the same body with one array per quantity (a point may leave out θ and T, which take their defaults
+    only if every point leaves them out)."""
+    given = sorted(set(data) & set(_POINT_KEYS))
+    if given:
+        raise ApiError(400, "invalid_parameter", f"give the points as \"points\": [{{...}}, ...] or as arrays "
+                                                 f"{list(_POINT_KEYS)}, not both; got points and {given}.")
+    items = data["points"]
+    if not isinstance(items, list) or not 1 <= len(items) <= MAX_REGION_POINTS:
+        got = f"{len(items)} points" if isinstance(items, list) else json_kind(items)
+        raise ApiError(400, "invalid_parameter", f"points must be an array of 1 to {MAX_REGION_POINTS} objects; got "
+                                                 f"{got}.")
+    arrays: dict[str, list[Any]] = {}
+    for i, item in enumerate(items):
+        if not isinstance(item, dict):
+            raise ApiError(400, "invalid_parameter", f"points[{i}] must be a JSON object {{\"vd_V\": .., \"va_V\": "
+                                                     f"..}}; got {json_kind(item)}.")
+        check_keys(item, _POINT_KEYS, ("vd_V", "va_V"))
+        for key in _POINT_KEYS:
+            if key in item:
+                arrays.setdefault(key, []).append(item[key])
+    for key, values in arrays.items():
+        if len(values) != len(items):
+            raise ApiError(400, "invalid_parameter", f"{key} is given at {len(values)} of the {len(items)} points; "
+                                                     "give it at every point or at none.")
+    return {**{k: v for k, v in data.items() if k != "points"}, **arrays}
+
+
 def _finite_or_none(values: Any) -> list[float | None]:
     import numpy as np
 
@@ -219,6 +248,8 @@ def regions_job(catalogue: Catalogue, settings: DynamicsSettings, raw: bytes) ->
     from dynamics.batch.params import nondim_batch
 
     data = json_object(raw, '{"vd_V": [...], "va_V": [...], "theta_deg": [...], "temperature_K": [...]}')
+    if "points" in data:
+        data = _from_point_list(data)
     check_keys(data, REGIONS_KEYS, ("vd_V", "va_V"))
     points = {k: json_numbers(data[k], k, MAX_REGION_POINTS) for k in _POINT_KEYS if k in data}
     counts = {k: len(v) if isinstance(v, list) else 1 for k, v in points.items()}

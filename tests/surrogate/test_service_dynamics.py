@@ -289,6 +289,19 @@ def test_surrogate_serve_points_at_gyrobeam_serve_for_the_dynamics_endpoints(sta
         "endpoints /v1/regions and /v1/yield"]
 
 
+def test_regions_take_a_list_of_points_as_well_as_arrays(server, http):
+    """``points`` (a list of objects) answers exactly what the same points as arrays answer."""
+    vd, va, theta = [5.0, 30.0, 60.0], [16.0, 10.0, 16.0], [0.5, -0.5, 1.0]
+    status, _, arrays = _post(http, server.port, "/v1/regions", {"vd_V": vd, "va_V": va, "theta_deg": theta})
+    listed = [{"vd_V": a, "va_V": b, "theta_deg": c} for a, b, c in zip(vd, va, theta)]
+    status_2, _, points = _post(http, server.port, "/v1/regions", {"points": listed})
+    assert (status, status_2) == (200, 200) and points == arrays
+    status, _, answer = _post(http, server.port, "/v1/regions", {"points": [listed[0], {"vd_V": 30, "va_V": 16}]})
+    assert status == 400 and "theta_deg is given at 1 of the 2 points" in answer["error"]["message"]
+    status, _, answer = _post(http, server.port, "/v1/regions", {"points": listed, "vd_V": 3})
+    assert status == 400 and "not both" in answer["error"]["message"]
+
+
 def test_regions_answers_use_null_never_nan(server, http):
     """A point with no jump (region A) answers null jump frequencies, and the body is strict JSON."""
     status, _, raw_answer = http(server.port, "POST", "/v1/regions", {"vd_V": 5, "va_V": 16, "theta_deg": 0.5})
