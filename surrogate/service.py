@@ -36,6 +36,11 @@ wait up to ``HEAVY_WAIT_S`` for a slot, and the rest are answered 503 at once (b
 before the body is read, while the server is saturated); the bounds are in :mod:`surrogate.service_work`.
 The point cap is enforced while the body arrives: its ``Content-Length`` first, then a running count of commas (a valid
 body has at most ``2 * (MAX_POINTS - 1) + 2``), so an oversized batch is refused after its first 40 kB.
+
+A service built on this one adds POST routes whose work also runs in processes with
+:meth:`FrontDoor.add_heavy_route`: each :class:`HeavyRoute` has its own :class:`Admission` (slots, waiting
+room, 503) and body bounds, applied by the front door and the connection guard exactly as for the evals
+(``gyrobeam.service`` adds the dynamics endpoints so, above this package, which imports no dynamics).
 """
 
 from __future__ import annotations
