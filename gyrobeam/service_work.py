@@ -36,11 +36,11 @@ logger = logging.getLogger("gyrobeam.service")
 
 #: Operating points of one regions request: a full one is a few seconds of work (docs/guide/timings.rst).
 MAX_REGION_POINTS = 2_000
-#: Chip-temperature points of one yield request: chips times the operating temperatures each chip is
-#: analysed at. A full request is about 10 s of work on a loaded 2-core machine (docs/guide/timings.rst),
-#: inside the default work deadline. With ``target_half_width`` the bound holds for the worst case of the
+#: Chip-temperature points of one yield request (1,024 chips at 3 temperatures): chips times the operating
+#: temperatures each chip is analysed at. A full request is 5-15 s of work on the 2-core machine, quiet to
+#: loaded (docs/guide/timings.rst), about the default work deadline at worst. With ``target_half_width`` the bound holds for the worst case of the
 #: stopping rule (:func:`worst_case_chips`).
-MAX_CHIP_TEMPERATURES = 4_096
+MAX_CHIP_TEMPERATURES = 3_072
 #: The stopping rule's target when a yield request gives neither ``samples`` nor ``target_half_width``
 #: (met by 512 chips at the latest).
 DEFAULT_TARGET_HALF_WIDTH = 0.05

@@ -213,7 +213,7 @@ def test_the_api_document_lists_and_describes_the_dynamics_endpoints(server, htt
 
 @pytest.mark.slow  # about 15 s: a server of its own, a yield stopped, a work process restarted
 def test_work_past_the_deadline_is_stopped_and_answered_504(start_server, http):
-    """With a 2 s work deadline a 4,096-chip yield (about 10 s of work) is answered 504 (never hangs),
+    """With a 2 s work deadline a 3,072-chip yield (5-15 s of work) is answered 504 (never hangs),
     /health answers meanwhile, and the stopped process is replaced: a small request succeeds after."""
     server = start_server("--work-deadline", "2", "--no-access-log", command=("gyrobeam", "serve"))
     _wait_for_work_processes(server.port)
