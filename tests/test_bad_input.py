@@ -360,3 +360,17 @@ def test_ctrl_c_during_a_long_command_is_one_line_and_exit_130(argv):
         proc.kill()
         proc.wait()
     assert "Traceback" not in rest and rest.splitlines()[-1] == f"{PROGS[argv[0]]}: interrupted", rest
+
+
+def test_yield_json_of_a_failing_nominal_chip_is_strict_json_with_nulls(capsys):
+    """A chip that fails on its region has no sensitivity or nonlinearity: `yield --json` writes those as
+    null (strict JSON: a NaN would be the invalid token NaN or a ValueError traceback)."""
+    from dynamics.cli import main
+
+    wafer = str(Path(__file__).resolve().parents[1] / "data" / "wafers" / "zhang2022-wafer.toml")
+    assert main(["yield", "--device", wafer, "--vd", "30", "--va", "16", "--samples", "16", "--allowed-regions", "A",
+                 "--json"]) == 0
+    out = capsys.readouterr().out
+    data = json.loads(out, parse_constant=lambda c: pytest.fail(f"non-JSON constant {c} in the output"))
+    assert data["n_pass"] < data["n_samples"] and data["failures"]["region"] > 0
+    assert None in [v for chip in data["worst"] for v in chip.values() if not isinstance(v, (dict, list, str))]

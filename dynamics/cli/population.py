@@ -16,6 +16,7 @@ from dynamics.analysis.wafer_yield import MAX_MAP_POINTS, yield_estimate, yield_
 from dynamics.cli.options import add_command, add_force_law_option, add_model_options, model_from_args
 from dynamics.cli.output import CommandFailed, emit
 from dynamics.errors import ParameterError
+from dynamics.jsonio import json_ready
 from gyrobase.cli import output_file
 from gyrobase.device import load_device
 from gyrobase.numbers import argparse_integer as integer
@@ -91,7 +92,7 @@ def _cmd_yield(args: argparse.Namespace) -> None:
             result = yield_map(model, device.spread, device.operating, spec, vd_V=vd, va_V=va,
                                n_samples=args.samples or 256, seed=args.seed, force_law=args.force_law,
                                scheduler=args.scheduler)
-            data = result.to_dict()
+            data = json_ready(result.to_dict())      # a value a failing chip lacks is null
             if args.csv is not None:
                 args.csv.parent.mkdir(parents=True, exist_ok=True)
                 with open(args.csv, "w", newline="") as fh:
@@ -108,7 +109,7 @@ def _cmd_yield(args: argparse.Namespace) -> None:
             result = yield_estimate(model, device.spread, device.operating, spec, vd_V=args.vd, va_V=args.va,
                                     seed=args.seed, n_samples=args.samples, target_half_width=args.target_half_width,
                                     force_law=args.force_law, scheduler=args.scheduler, progress=progress)
-            data = result.to_dict()
+            data = json_ready(result.to_dict())      # a value a failing chip lacks is null
     finally:
         progress.close()
     if args.json:
