@@ -48,9 +48,9 @@ Array = NDArray[np.float64]
 SET_SIDES = {"H": ("A", "B"), "B": ("B", "C"), "DL": ("C", "D")}
 #: V_D and V_A values of the coarse topology map (cost ∝ their product, about 1 ms per point).
 MAP_VD_POINTS = 10
-MAP_VA_POINTS = 16
+MAP_VA_POINTS = 22
 #: The map's V_A runs geometrically over this many decades below the highest V_A.
-MAP_VA_DECADES = 2.0
+MAP_VA_DECADES = 3.0
 #: Relative width in V_A to which each bracket is bisected before Newton.
 BRACKET_RTOL = 0.02
 #: V_D values of each returned curve (geometric over the V_D span where the set was bracketed).
@@ -302,12 +302,22 @@ class _Problem:
         pq = []
         for k in range(0, y.shape[1] - 1, 2):
             pq += [y[:, k] * np.cos(y[:, k + 1]), -y[:, k] * np.sin(y[:, k + 1])]
-        va = np.exp(y[:, -1])
+        return TransitionCurve(kind, vd, np.exp(y[:, -1]), np.column_stack(pq + [sigma]),
+                               (self.end_reason(vd, y[:, -1], 0), self.end_reason(vd, y[:, -1], -1)))
+
+    def end_reason(self, vd: Array, ln_va: Array, end: int) -> str:
+        """Why a curve ends at its first (`end` 0) or last (−1) point: a V_D bound, or where V_A, extrapolated
+        one step further, leaves the mapped V_A range ("va-max" above the highest V_A, "va-map-floor" below
+        the map's lowest), else "not-found" (no solution beyond, e.g. the averaging stops holding)."""
         lo, hi = self.vd_range
-        ends = tuple("vd-min" if v == lo else "vd-max" if v == hi else
-                     "va-max" if a >= 0.98 * float(self.va_top(np.array([v]))[0]) else "not-found"
-                     for v, a in ((vd[0], va[0]), (vd[-1], va[-1])))
-        return TransitionCurve(kind, vd, va, np.column_stack(pq + [sigma]), (ends[0], ends[1]))
+        if vd[end] == lo or vd[end] == hi:
+            return "vd-min" if vd[end] == lo else "vd-max"
+        if vd.size < 2:
+            return "not-found"
+        inner = 1 if end == 0 else -2
+        nxt = ln_va[end] + (ln_va[end] - ln_va[inner]) * 1.5
+        top = float(np.log(self.va_top(vd[end:end + 1] if end == 0 else vd[-1:])[0]))
+        return "va-max" if nxt >= top else "va-map-floor" if nxt <= top - MAP_VA_DECADES * np.log(10.0) else "not-found"
 
 
 def transition_sets_engine(model: GyroscopeModel, *, vd_range_V: tuple[float, float] = (2.0, 60.0),

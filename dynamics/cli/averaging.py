@@ -113,14 +113,16 @@ def _cmd_region(args: argparse.Namespace) -> None:
 
 def _cmd_transition_sets(args: argparse.Namespace) -> None:
     from dynamics.averaging.transition import transition_sets
+    from dynamics.batch.boundaries import transition_sets_engine
 
     model = model_from_args(args, vd_V=30.0, va_V=30.0)
     v_max = model.max_voltage_V
     if not 0 < args.vd_min < args.vd_max <= v_max:
         raise DynamicsError(f"--vd-min and --vd-max must satisfy 0 < --vd-min < --vd-max <= {v_max:.4g} V (the "
                             f"breakdown voltage of the finger gap); got {args.vd_min!r}, {args.vd_max!r}.")
+    solve = transition_sets_engine if args.method == "engine" else transition_sets
     with show_progress(transition_module, verbose=getattr(args, "verbose", False)):   # progress: ray, then each set
-        sets = transition_sets(model, vd_range_V=(args.vd_min, args.vd_max), force_law=args.force_law)
+        sets = solve(model, vd_range_V=(args.vd_min, args.vd_max), force_law=args.force_law)
     data = sets.to_dict()
     if args.plot is not None:
         from dynamics.report.plots import save_figure, transition_sets_plot
@@ -145,15 +147,16 @@ LABELLED_POINTS = 5
 def _labelled_points(model: GyroscopeModel, vd_min: float, vd_max: float,
                      force_law: str) -> list[tuple[float, float, str]]:
     """Points on V_A = V_D spread geometrically over the plotted V_D range, each labelled with the region the
-    continuation finds there for this device ("-" where the averaging does not hold)."""
-    out = []
-    for v in np.geomspace(vd_min, vd_max, LABELLED_POINTS + 2)[1:-1]:
-        try:
-            m = model.with_operating_point(vd_V=float(v), va_V=float(v))
-            out.append((float(v), float(v), classify_region(m, force_law=force_law).region))
-        except DynamicsError:
-            out.append((float(v), float(v), "-"))
-    return out
+    batched engine finds there for this device ("-" where the averaging does not hold or V_D + V_A is above
+    the breakdown voltage)."""
+    from dynamics.batch.engine import classify_regions
+
+    v = np.geomspace(vd_min, vd_max, LABELLED_POINTS + 2)[1:-1]
+    regions = np.full(v.size, "-", dtype="<U1")
+    fits = 2.0 * v <= model.max_voltage_V
+    if np.any(fits):
+        regions[fits] = classify_regions(model, vd_V=v[fits], va_V=v[fits], force_law=force_law).region
+    return [(float(a), float(a), str(r)) for a, r in zip(v, regions)]
 
 
 def add_subcommands(sub: Any) -> None:
@@ -211,17 +214,23 @@ def add_subcommands(sub: Any) -> None:
     p.set_defaults(func=_cmd_region)
 
     p = add_command(sub, "transition-sets", "transition sets B, H, DL in the V_D-V_A plane (Figs. 12-15)",
-                    details="Scans regions along V_A = V_D for seeds, then continues each set's extended "
-                            "system in V_D; a set ends at pull-in, at the voltage bounds or where the averaging "
-                            "stops holding.",
+                    details="engine (default): maps the response curve's topology on the batched engine over "
+                            "the V_D range and solves each set as the boundary between the topologies on either "
+                            "side (Newton on the engine's curve function); newton: scans regions along "
+                            "V_A = V_D for seeds, then continues each set's extended system in V_D (the "
+                            "check). A set ends at pull-in, at the voltage bounds or where the averaging stops "
+                            "holding.",
                     example="transition-sets --theta 0 --json --plot out/sets.png",
-                    expected_time="about 7-15 s per angle")
+                    expected_time="about 1 s per angle (7-15 s with --method newton)")
     add_model_options(p, vd=False, va=False)
     p.add_argument("--vd-min", type=number("--vd-min"), default=2.0,
                    help="lowest V_D of the continuation in V, > 0")
     p.add_argument("--vd-max", type=number("--vd-max"), default=60.0,
                    help="highest V_D in V, > --vd-min and at most the finger gap's breakdown voltage")
     add_force_law_option(p, default="taylor", help="forces averaged")
+    p.add_argument("--method", choices=("engine", "newton"), default="engine",
+                   help="engine: topology map and Newton on the batched engine; newton: the extended system "
+                        "continued in V_D (default: engine)")
     p.add_argument("--json", action="store_true", help="print JSON (default: a summary)")
     p.add_argument("--plot", type=output_file, default=None, metavar="PNG", help="also save a plot (default: none)")
     p.set_defaults(func=_cmd_transition_sets)

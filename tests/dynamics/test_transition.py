@@ -84,9 +84,10 @@ def test_hysteresis_set_follows_the_duffing_forcing_product(sets_theta0):
 
 
 @pytest.mark.slow
-def test_transition_sets_cli(tmp_path, capsys):
+@pytest.mark.parametrize("method", ["engine", "newton"])
+def test_transition_sets_cli(tmp_path, capsys, method):
     png = tmp_path / "sets.png"
-    assert main(["transition-sets", "--theta", "1", "--json", "--plot", str(png)]) == 0
+    assert main(["transition-sets", "--theta", "1", "--method", method, "--json", "--plot", str(png)]) == 0
     data = json.loads(capsys.readouterr().out)
     assert sorted(c["kind"] for c in data["curves"]) == ["B", "DL", "H"]
     assert png.stat().st_size > 10_000

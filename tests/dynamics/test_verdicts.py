@@ -42,8 +42,9 @@ def test_sweep_says_whether_the_point_is_usable_and_that_it_pulled_in(capsys, tm
 
 @pytest.mark.slow
 def test_the_transition_sets_plot_labels_what_the_device_gives():
-    """Labels are the continuation's regions at points spread over the requested range (here 3-30 V for the
-    paper's device, whose Fig. 14 points are not among them), never a copied list."""
+    """Labels are the device's regions (the engine's, checked here against the continuation) at points spread
+    over the requested range (here 3-30 V for the paper's device, whose Fig. 14 points are not among them),
+    never a copied list."""
     model = GyroscopeModel()
     pts = _labelled_points(model, 3.0, 30.0, "taylor")
     assert all(3.0 < vd == va < 30.0 for vd, va, _ in pts)
