@@ -80,7 +80,11 @@ def _integrate_pair(flow: SlowFlow, z: Array, sigma: float, rows: slice, a_lim: 
 
     def rhs(_t: float, y: Array) -> Array:
         base[rows] = y
-        return _pair(flow, base, sigma, rows)[0] / Om
+        # A trial stage of RK45 during a jump that pulls in can land far beyond X_p, where the comb force's
+        # polynomial overflows (inf, then inf - inf = NaN). Such a step's error estimate is not finite, so
+        # solve_ivp rejects it and shrinks the step: the values are never used, and the warning is noise.
+        with np.errstate(over="ignore", invalid="ignore"):
+            return _pair(flow, base, sigma, rows)[0] / Om
 
     def hit(_t: float, y: Array) -> float:
         return math.hypot(y[0], y[1]) - a_lim

@@ -18,8 +18,10 @@ extended system is a central difference of these exact quantities.
 
 Seeds come from the response-curve topology (:func:`dynamics.averaging.regions.curve_topology`) along the
 ray V_A = V_D: where the topology changes (A|B → H, B|C → B, C|D → DL) the threshold is bisected and the
-response there gives the initial guess. (H and B are also boundaries of the regions A–D; DL bounds the
-topology, and region C ends below it where a down-sweep's jump starts to overshoot X_p.) The drive does not depend on the sense, so G is the drive pair alone.
+response there gives the initial guess. (H is also the region boundary A|B; B is one only at low V_D; DL
+bounds the topology, and region C ends below it where a down-sweep's jump starts to overshoot X_p. The
+batched engine finds the same sets as topology boundaries, :mod:`dynamics.batch.boundaries`; this
+continuation is its check.) The drive does not depend on the sense, so G is the drive pair alone.
 
 The sets are averaging results and hold where the averaging does
 (:mod:`dynamics.averaging.validity`): the ray is scanned up to its last voltage inside that range and a
@@ -87,7 +89,10 @@ class ExtendedSystem:
 
     def residual(self, w: Array) -> Array:
         va, vd = w[-2] * _VSCALE, w[-1] * _VSCALE
-        if not (vd > 0 and np.all(np.isfinite(w))):
+        sigma = w[-3]
+        # a continuation trial may step to V_D <= 0 or to Omega^2 = 1 + sigma <= 0 (no frequency): no residual
+        # there (NaN), which the corrector rejects and retries with a shorter step
+        if not (vd > 0 and 1.0 + sigma > 0 and np.all(np.isfinite(w))):
             return np.full(self.n, np.nan)
         flow = SlowFlow(self.params_at(vd, va), self.force_law)
         xi = self.xi
