@@ -188,14 +188,14 @@ def add_subcommands(sub: Any) -> None:
                     details="Frequency responses at the paper's operating points, RK4 sweeps over them and the "
                             "transition sets at theta = 0.",
                     example="averaging-figures --out out/figs --rk-points 40",
-                    expected_time="about 40 s (about 8 s with --no-sets)")
+                    expected_time="about 15 s (about 8 s with --no-sets)")
     p.add_argument("--out", type=output_dir, default=Path("figures"), help="output directory")
     add_model_options(p, vd=False, va=False, theta=False, temperature=False, omega_z=False, freeze=False,
                       extrapolate=False)
     p.add_argument("--rk-points", type=integer("--rk-points", 0, MAX_FIGURE_RK_POINTS), default=60,
                    help=f"RK stations per sweep for Fig. 14, 0 (none) or 2 to {MAX_FIGURE_RK_POINTS}")
     p.add_argument("--no-sets", action="store_true",
-                   help="skip the transition sets, about 30 s of the run (default: draw them)")
+                   help="skip the transition sets, a few seconds of the run (default: draw them)")
     p.set_defaults(func=_cmd_averaging_figures)
 
     p = add_command(sub, "region", "classify an operating point into regions A-D (Fig. 12)",

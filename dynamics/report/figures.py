@@ -31,8 +31,9 @@ from dynamics.analysis.design_window import design_window, spot_check
 from dynamics.averaging.quasistatic import slowflow_sweep
 from dynamics.averaging.regions import classify_region
 from dynamics.averaging.response import frequency_response
-from dynamics.averaging.transition import TransitionSets, transition_sets
+from dynamics.averaging.transition import TransitionSets
 from dynamics.averaging.validity import FIGURE_RESPONSE_WINDOW, FIGURE_SWEEP_WINDOW
+from dynamics.batch.boundaries import transition_sets_engine
 from dynamics.core.electrostatics import taylor_relative_error
 from dynamics.core.model import GyroscopeModel
 from dynamics.core.pullin import PullInMap, potential, pull_in_map
@@ -158,7 +159,7 @@ def write_averaging_figures(out: Path, model: GyroscopeModel | None = None, *, r
     if sets:
         by_theta: list[TransitionSets] = []
         for theta in THETAS_DEG:
-            ts = transition_sets(base.with_operating_point(theta_deg=theta))
+            ts = transition_sets_engine(base.with_operating_point(theta_deg=theta))
             by_theta.append(ts)
             logger.info("transition sets at θ=%+g: %s", theta, ts.message)
             if theta == 0.0:
@@ -206,7 +207,7 @@ def _transition_figure(st: Study, thetas: Sequence[float], number: int, title: s
     paths = []
     for k, th in enumerate(thetas, 1):
         logger.info("report: transition sets at theta = %g deg (%d/%d)", th, k, len(thetas))
-        sets = transition_sets(st.model(theta_deg=th))
+        sets = transition_sets_engine(st.model(theta_deg=th))
         pts = [(vd, va, lab) for lab, (vd, va) in FIG14_POINTS.items()] if th == 0 else []
         name = figure_file(number, "transition_sets", theta_deg=None if len(thetas) == 1 else th)
         paths.append(save_figure(transition_sets_plot(sets, title=f"{title}, θ = {th:g}°", points=pts),
