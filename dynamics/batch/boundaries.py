@@ -8,8 +8,9 @@ and the down-sweep's folds at one Ω). Each is found in three steps, every step 
    :mod:`dynamics.batch.trace`, no jumps) on a grid of V_D over the requested range and, at each V_D, of
    V_A geometric up to the highest V_A asked for;
 2. at every V_D where the topology along V_A changes from the set's lower letter to its upper one, the
-   bracket is narrowed by bisection of the topology to :data:`BRACKET_RTOL`, and the set's defining
-   equations are solved by Newton from the folds the walk found there, with V_A as an unknown;
+   set's defining equations are solved by Newton with V_A as an unknown, from the folds the walk found
+   on the upper side (a bracket where Newton fails is bisected on the topology to :data:`BRACKET_RTOL`
+   and tried again);
 3. the curve V_A(V_D) is filled in on :data:`CURVE_POINTS` V_D values by Newton from guesses
    interpolated between the solved ones.
 
@@ -32,15 +33,16 @@ from numpy.typing import NDArray
 from dynamics.averaging.transition import TransitionCurve, TransitionSets
 from dynamics.averaging.validity import REGION_WINDOW
 from dynamics.batch.coefficients import exact_series_order
-from dynamics.batch.engine import OUTSIDE, _cols, _Cols, _linear_state, validity
+from dynamics.batch.engine import OUTSIDE, _cols, _Cols, _linear_state, pull_in_amplitudes, validity
 from dynamics.batch.params import NondimBatch, nondim_batch
 from dynamics.batch.trace import OMEGA_MAX, CurveWalk, _evaluate, steady_state_at, walk
 from dynamics.core.electrostatics import check_force_law, taylor_coefficients
 from dynamics.core.model import GyroscopeModel
 from dynamics.errors import DynamicsError
 
-__all__ = ["transition_sets_engine", "TopologyBatch", "curve_topologies", "SET_SIDES", "solve_set", "fold_guess", "bisect_brackets", "BRACKET_RTOL", "CURVE_POINTS",
-           "MAP_VD_POINTS", "MAP_VA_POINTS", "MAP_VA_DECADES", "NEWTON_ITERATIONS"]
+__all__ = ["transition_sets_engine", "TopologyBatch", "curve_topologies", "SET_SIDES", "solve_set", "fold_guess",
+           "bisect_brackets", "BRACKET_RTOL", "CURVE_POINTS", "MAP_VD_POINTS", "MAP_VA_POINTS", "MAP_VA_DECADES",
+           "NEWTON_ITERATIONS"]
 
 Array = NDArray[np.float64]
 
@@ -51,7 +53,7 @@ MAP_VD_POINTS = 10
 MAP_VA_POINTS = 22
 #: The map's V_A runs geometrically over this many decades below the highest V_A.
 MAP_VA_DECADES = 3.0
-#: Relative width in V_A to which each bracket is bisected before Newton.
+#: Relative width in V_A to which a bracket is bisected when Newton from the map's guess fails there.
 BRACKET_RTOL = 0.02
 #: V_D values of each returned curve (geometric over the V_D span where the set was bracketed).
 CURVE_POINTS = 48
@@ -95,7 +97,7 @@ def curve_topologies(batch: NondimBatch, *, window: tuple[float, float] = REGION
     right = [nan.copy(), nan.copy(), nan.copy()]
     idx = np.flatnonzero(valid)
     if idx.size == 0:
-        return TopologyBatch(topo, left_all, *right, x_p)
+        return TopologyBatch(topo, left_all, right[0], right[1], right[2], x_p)
     c = _Cols({k: v[idx] for k, v in _cols(flat).items()})
     a_lim = x_p[idx]
     series = _series(c, force_law, float(np.max(a_lim)))
@@ -123,7 +125,7 @@ def curve_topologies(batch: NondimBatch, *, window: tuple[float, float] = REGION
     topo[idx] = t
     for name in ("end", "n_folds", "fold_Omega", "fold_A", "fold_theta", "max_A"):
         getattr(left_all, name)[idx] = getattr(left, name)
-    return TopologyBatch(topo, left_all, *right, x_p)
+    return TopologyBatch(topo, left_all, right[0], right[1], right[2], x_p)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -268,10 +270,19 @@ class _Problem:
     def topology_at(self, vd: Array, va: Array) -> TopologyBatch:
         return curve_topologies(nondim_batch(self.model, vd_V=vd, va_V=va), window=self.window, force_law=self.law)
 
+    def columns(self, vd: Array) -> tuple[_Cols, Array | None]:
+        """The groups at V_D = vd (β is set per evaluation) and the exact law's series up to the largest X_p."""
+        batch = nondim_batch(self.model, vd_V=vd, va_V=np.minimum(vd, self.va_top(vd))).flat()
+        cols = _cols(batch)
+        if self.law == "taylor":
+            return cols, None
+        x_p = pull_in_amplitudes(batch)
+        return cols, _series(cols, self.law, float(np.nanmax(x_p)) if np.any(np.isfinite(x_p)) else 0.5)
+
     def solve(self, kind: str, vd: Array, guess: Array, ln_lo: Array, ln_hi: Array) -> tuple[Array, Array]:
         """Newton from `guess` at V_D = vd; the accepted solutions (inside ln V_A ∈ (ln_lo, ln_hi)) and their V_D."""
-        cols = _cols(nondim_batch(self.model, vd_V=vd, va_V=np.minimum(vd, self.va_top(vd))).flat())
-        y, ok = solve_set(kind, cols, vd, guess, self.law, _series(cols, self.law, 0.999))
+        cols, series = self.columns(vd)
+        y, ok = solve_set(kind, cols, vd, guess, self.law, series)
         keep = ok & (y[:, -1] > ln_lo) & (y[:, -1] < ln_hi) & self.accepted(kind, vd, y)
         return vd[keep], y[keep]
 
@@ -296,9 +307,8 @@ class _Problem:
         """The solutions (sorted by V_D) as a :class:`TransitionCurve` with the extended system's states."""
         order = np.argsort(vd)
         vd, y = vd[order], y[order]
-        cols = _at_va(_cols(nondim_batch(self.model, vd_V=vd, va_V=np.minimum(vd, self.va_top(vd))).flat()), vd,
-                      y[:, -1])
-        sigma = _curve(cols, y[:, 0], y[:, 1], self.law, _series(cols, self.law, 0.999))[3]
+        cols, series = self.columns(vd)
+        sigma = _curve(_at_va(cols, vd, y[:, -1]), y[:, 0], y[:, 1], self.law, series)[3]
         pq = []
         for k in range(0, y.shape[1] - 1, 2):
             pq += [y[:, k] * np.cos(y[:, k + 1]), -y[:, k] * np.sin(y[:, k + 1])]

@@ -51,7 +51,6 @@ def test_engine_sets_solve_the_extended_system(theta):
     m = paper_model(theta)
     sets = transition_sets_engine(m)
     assert sorted(c.kind for c in sets.curves) == ["B", "DL", "H"], sets.message
-    t_fix = None
     for c in sets.curves:
         system = ExtendedSystem(c.kind, m.nondim, float(m.vd_V))
         t_fix = np.zeros(system.n + 1)
@@ -144,3 +143,20 @@ def test_transition_sets_cli_honours_the_vd_range_on_the_engine(capsys):
 def test_bad_range_names_the_value():
     with pytest.raises(Exception, match=r"vd_range_V must satisfy 0 < lo < hi"):
         transition_sets_engine(paper_model(), vd_range_V=(10.0, 5.0))
+
+
+@pytest.mark.slow
+def test_engine_sets_with_the_exact_force_solve_the_exact_extended_system():
+    """The same check for the exact comb force (the engine's series of f against the quadrature), 5 points
+    per set, 1e-6 relative."""
+    m = paper_model()
+    sets = transition_sets_engine(m, force_law="exact")
+    assert sorted(c.kind for c in sets.curves) == ["B", "DL", "H"], sets.message
+    for c in sets.curves:
+        system = ExtendedSystem(c.kind, m.nondim, float(m.vd_V), "exact")
+        t_fix = np.zeros(system.n + 1)
+        t_fix[-1] = 1.0
+        for k in np.linspace(0, len(c.vd_V) - 1, 5).astype(int):
+            w0 = np.concatenate([c.states[k], [1.001 * c.va_V[k] / 10.0, c.vd_V[k] / 10.0]])
+            res = correct(system.fun, w0, t_fix, NewtonOptions(tol=1e-11, max_iter=30))
+            assert res is not None and res[0][-2] * 10.0 == pytest.approx(c.va_V[k], rel=1e-6), (c.kind, k)
