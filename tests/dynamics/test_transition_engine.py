@@ -42,7 +42,8 @@ def soi50_model() -> GyroscopeModel:
     return module.device_model("soi50")
 
 
-@pytest.mark.parametrize("theta", [-2.0, 0.0, 2.0])
+@pytest.mark.parametrize("theta", [pytest.param(-2.0, marks=pytest.mark.slow), 0.0,
+                                   pytest.param(2.0, marks=pytest.mark.slow)])
 def test_engine_sets_solve_the_extended_system(theta):
     """From 8 points of each engine set, the extended system of dynamics.averaging.transition (quadrature slow
     flow, its own equations: ψᵀG_uu[v, v] for H, the rank minor for B, two folds for DL), started 0.1 % off
@@ -63,12 +64,14 @@ def test_engine_sets_solve_the_extended_system(theta):
 
 
 def test_engine_topology_is_the_classifiers():
-    """curve_topologies (walks only) gives classify's topology on a 6 × 6 grid of the low-voltage device
-    (the same rule without the jumps; this keeps the two from drifting apart)."""
+    """curve_topologies (walks only) gives classify's topology on a 5 × 5 grid of the low-voltage device, all
+    four letters on it (the same rule without the jumps; this keeps the two from drifting apart)."""
     m = lowvolt_model()
-    v = np.geomspace(1.0, 20.0, 6)
+    v = np.geomspace(1.0, 20.0, 5)
     batch = nondim_batch(m, vd_V=v[:, None], va_V=v[None, :])
-    assert curve_topologies(batch).topology.tolist() == classify(batch).topology.ravel().tolist()
+    mine = curve_topologies(batch).topology
+    assert set(mine) == set("ABCD")
+    assert mine.tolist() == classify(batch).topology.ravel().tolist()
 
 
 def _sets_and_sides(model: GyroscopeModel, vd_range: tuple[float, float]):
