@@ -1,6 +1,7 @@
 """Transition sets H, B, DL on the batched engine against one default frequency response, side by side.
 
-For each θ (default −2, 0, 2 deg; Table 1 with the paper's force factor): the median wall time of
+For each θ (default −2, 0, 2 deg; Table 1 with the paper's force factor; V_D 2–60 V, V_A up to 80 V, the
+range of today's continuation): the median wall time of
 ``dynamics.batch.boundaries.transition_sets_engine`` and of one default ``frequency_response`` at
 (V_D, V_A) = (30, 10) V (the continuation), their ratio (goal ≤ 5×; the sets ≤ 1 s), and the check:
 from every engine point the extended system of ``dynamics.averaging.transition`` (quadrature slow flow,
@@ -75,7 +76,8 @@ def main() -> None:
         m = GyroscopeModel(params, vd_V=30.0, va_V=30.0, theta_deg=theta)
         m_resp = m.with_operating_point(vd_V=30.0, va_V=10.0)
         t_resp, _ = _median_time(lambda: frequency_response(m_resp), args.repeats)
-        t_sets, sets = _median_time(lambda: transition_sets_engine(m), args.repeats)
+        t_sets, sets = _median_time(lambda: transition_sets_engine(m, vd_range_V=(2.0, 60.0), va_max_V=80.0),
+                                    args.repeats)
         check = extended_system_check(m, sets)
         ratios.append(t_sets / t_resp)
         worst = max([worst] + [v[0] for v in check.values()])

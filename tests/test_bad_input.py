@@ -340,7 +340,7 @@ def test_exit_codes_seen_by_the_shell_and_a_closed_pipe():
 
 @pytest.mark.parametrize("argv", [
     ["fem", "-v", "stiffness", "--theta", "0", "--temperature", "300"],
-    ["dynamics", "transition-sets", "--theta", "0"],
+    ["dynamics", "transition-sets", "--theta", "0", "--method", "newton"],   # the engine's default takes ~1 s
 ])
 def test_ctrl_c_during_a_long_command_is_one_line_and_exit_130(argv):
     """SIGINT once the command is working (its first progress line is out): the shell sees 130 = 128 + SIGINT

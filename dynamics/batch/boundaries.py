@@ -24,6 +24,8 @@ flow, continuation) is independent of this and stays the check.
 
 from __future__ import annotations
 
+import logging
+import time
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -35,6 +37,7 @@ from dynamics.averaging.validity import REGION_WINDOW
 from dynamics.batch.coefficients import exact_series_order
 from dynamics.batch.engine import OUTSIDE, _cols, _Cols, _linear_state, pull_in_amplitudes, validity
 from dynamics.batch.params import NondimBatch, nondim_batch
+from dynamics.batch.ranges import voltage_range
 from dynamics.batch.trace import OMEGA_MAX, CurveWalk, _evaluate, steady_state_at, walk
 from dynamics.core.electrostatics import check_force_law, taylor_coefficients
 from dynamics.core.model import GyroscopeModel
@@ -44,6 +47,7 @@ __all__ = ["transition_sets_engine", "TopologyBatch", "curve_topologies", "SET_S
            "bisect_brackets", "BRACKET_RTOL", "CURVE_POINTS", "MAP_VD_POINTS", "MAP_VA_POINTS", "MAP_VA_DECADES",
            "NEWTON_ITERATIONS"]
 
+log = logging.getLogger(__name__)
 Array = NDArray[np.float64]
 
 #: The topology letters each set separates: (below, above) along increasing V_A.
@@ -330,12 +334,13 @@ class _Problem:
         return "va-max" if nxt >= top else "va-map-floor" if nxt <= top - MAP_VA_DECADES * np.log(10.0) else "not-found"
 
 
-def transition_sets_engine(model: GyroscopeModel, *, vd_range_V: tuple[float, float] = (2.0, 60.0),
-                           va_max_V: float = 80.0, window: tuple[float, float] = REGION_WINDOW,
+def transition_sets_engine(model: GyroscopeModel, *, vd_range_V: tuple[float, float] | None = None,
+                           va_max_V: float | None = None, window: tuple[float, float] = REGION_WINDOW,
                            force_law: str = "taylor") -> TransitionSets:
-    """Transition sets H, B, DL of `model` at its θ and T on the engine (the module docstring): the
-    arguments and result of :func:`dynamics.averaging.transition.transition_sets`, every point inside
-    `vd_range_V` and at most `va_max_V`, each curve on up to :data:`CURVE_POINTS` V_D values.
+    """Transition sets H, B, DL of `model` at its θ and T on the engine (the module docstring), the result of
+    :func:`dynamics.averaging.transition.transition_sets`: every point inside `vd_range_V` and at most
+    `va_max_V` (both in V; default the device's range :func:`dynamics.batch.ranges.voltage_range`, its top
+    also bounding V_A), each curve on up to :data:`CURVE_POINTS` V_D values.
 
     Raises
     ------
@@ -343,6 +348,10 @@ def transition_sets_engine(model: GyroscopeModel, *, vd_range_V: tuple[float, fl
         For a bad voltage range: voltages must be > 0 and at most the model's breakdown voltage.
     """
     check_force_law(force_law)
+    if vd_range_V is None or va_max_V is None:
+        device = voltage_range(model)
+        vd_range_V = (device.lo_V, device.hi_V) if vd_range_V is None else vd_range_V
+        va_max_V = device.hi_V if va_max_V is None else va_max_V
     lo, hi = (float(v) for v in vd_range_V)
     v_max = model.max_voltage_V
     if not (0 < lo < hi <= v_max):
@@ -354,6 +363,9 @@ def transition_sets_engine(model: GyroscopeModel, *, vd_range_V: tuple[float, fl
     vd_map = np.geomspace(lo, hi, MAP_VD_POINTS)
     va_map = prob.va_top(vd_map)[:, None] * np.geomspace(10.0 ** -MAP_VA_DECADES, 1.0, MAP_VA_POINTS)[None, :]
     vd_all = np.broadcast_to(vd_map[:, None], va_map.shape).ravel()
+    t0 = time.perf_counter()
+    log.info("transition sets, theta = %g deg: curve topology at %d points, V_D %.3g..%.3g V", model.theta_deg,
+             vd_all.size, lo, hi)
     top = prob.topology_at(vd_all, va_map.ravel())
     letters = top.topology.reshape(va_map.shape)
     curves: list[TransitionCurve] = []
@@ -382,6 +394,7 @@ def transition_sets_engine(model: GyroscopeModel, *, vd_range_V: tuple[float, fl
             notes.append(f"Newton failed for set {kind} at every bracket")
             continue
         curves.append(prob.curve(kind, *_fill(prob, kind, v1, y1)))
+        log.info("transition sets: set %s, %d points (%.1f s)", kind, curves[-1].vd_V.size, time.perf_counter() - t0)
     found = sorted(c.kind for c in curves)
     msg = f"sets found: {found}" + (f"; {'; '.join(notes)}" if notes else "")
     return TransitionSets(float(model.theta_deg), float(model.params.force_factor), force_law, curves, seeds,

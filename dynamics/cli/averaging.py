@@ -113,23 +113,31 @@ def _cmd_region(args: argparse.Namespace) -> None:
 
 def _cmd_transition_sets(args: argparse.Namespace) -> None:
     from dynamics.averaging.transition import transition_sets
-    from dynamics.batch.boundaries import transition_sets_engine
+    from dynamics.batch import boundaries
+
+    from dynamics.batch.ranges import voltage_range
 
     model = model_from_args(args, vd_V=30.0, va_V=30.0)
     v_max = model.max_voltage_V
-    if not 0 < args.vd_min < args.vd_max <= v_max:
+    device_range = voltage_range(model)
+    vd_min = device_range.lo_V if args.vd_min is None else args.vd_min
+    vd_max = device_range.hi_V if args.vd_max is None else args.vd_max
+    if not 0 < vd_min < vd_max <= v_max:
         raise DynamicsError(f"--vd-min and --vd-max must satisfy 0 < --vd-min < --vd-max <= {v_max:.4g} V (the "
-                            f"breakdown voltage of the finger gap); got {args.vd_min!r}, {args.vd_max!r}.")
-    solve = transition_sets_engine if args.method == "engine" else transition_sets
-    with show_progress(transition_module, verbose=getattr(args, "verbose", False)):   # progress: ray, then each set
-        sets = solve(model, vd_range_V=(args.vd_min, args.vd_max), force_law=args.force_law)
+                            f"breakdown voltage of the finger gap); got {vd_min!r}, {vd_max!r}.")
+    engine = args.method == "engine"
+    solve = boundaries.transition_sets_engine if engine else transition_sets
+    with show_progress(boundaries if engine else transition_module,   # progress: the map or the ray, then each set
+                       verbose=getattr(args, "verbose", False)):
+        sets = solve(model, vd_range_V=(vd_min, vd_max), va_max_V=min(device_range.hi_V, v_max),
+                     force_law=args.force_law)
     data = sets.to_dict()
     if args.plot is not None:
         from dynamics.report.plots import save_figure, transition_sets_plot
 
         save_figure(transition_sets_plot(sets, title=figure_title(
             model, f"θ={args.theta:g}°, N factor {model.params.force_factor:g}"),
-            points=_labelled_points(model, args.vd_min, args.vd_max, args.force_law)), args.plot)
+            points=_labelled_points(model, vd_min, vd_max, args.force_law)), args.plot)
         data["plot"] = str(args.plot)
     if args.json:
         emit(data, True, model)
@@ -223,10 +231,12 @@ def add_subcommands(sub: Any) -> None:
                     example="transition-sets --theta 0 --json --plot out/sets.png",
                     expected_time="about 1 s per angle (7-15 s with --method newton)")
     add_model_options(p, vd=False, va=False)
-    p.add_argument("--vd-min", type=number("--vd-min"), default=2.0,
-                   help="lowest V_D of the continuation in V, > 0")
-    p.add_argument("--vd-max", type=number("--vd-max"), default=60.0,
-                   help="highest V_D in V, > --vd-min and at most the finger gap's breakdown voltage")
+    p.add_argument("--vd-min", type=number("--vd-min"), default=None,
+                   help="lowest V_D of the sets in V, > 0 (default: the bottom of the device's voltage range, "
+                        "dynamics.batch.ranges.voltage_range)")
+    p.add_argument("--vd-max", type=number("--vd-max"), default=None,
+                   help="highest V_D in V, > --vd-min and at most the finger gap's breakdown voltage (default: the "
+                        "top of the device's range, which also bounds V_A)")
     add_force_law_option(p, default="taylor", help="forces averaged")
     p.add_argument("--method", choices=("engine", "newton"), default="engine",
                    help="engine: topology map and Newton on the batched engine; newton: the extended system "

@@ -50,6 +50,8 @@ __all__ = ["figure_file", "potential_curves", "pull_in_maps", "taylor_error_curv
            "write_core_figures", "write_averaging_figures", "REPORT_FIGURES"]
 
 logger = logging.getLogger(__name__)
+#: The V_D range and V_A bound [V] of the paper's Figs. 12 and 15, where the report draws the transition sets.
+PAPER_SET_AXES: dict[str, Any] = {"vd_range_V": (2.0, 60.0), "va_max_V": 80.0}
 
 
 def figure_file(number: int | None, topic: str, *, panel: str = "", theta_deg: float | None = None) -> str:
@@ -159,7 +161,7 @@ def write_averaging_figures(out: Path, model: GyroscopeModel | None = None, *, r
     if sets:
         by_theta: list[TransitionSets] = []
         for theta in THETAS_DEG:
-            ts = transition_sets_engine(base.with_operating_point(theta_deg=theta))
+            ts = transition_sets_engine(base.with_operating_point(theta_deg=theta), **PAPER_SET_AXES)
             by_theta.append(ts)
             logger.info("transition sets at θ=%+g: %s", theta, ts.message)
             if theta == 0.0:
@@ -207,7 +209,7 @@ def _transition_figure(st: Study, thetas: Sequence[float], number: int, title: s
     paths = []
     for k, th in enumerate(thetas, 1):
         logger.info("report: transition sets at theta = %g deg (%d/%d)", th, k, len(thetas))
-        sets = transition_sets_engine(st.model(theta_deg=th))
+        sets = transition_sets_engine(st.model(theta_deg=th), **PAPER_SET_AXES)
         pts = [(vd, va, lab) for lab, (vd, va) in FIG14_POINTS.items()] if th == 0 else []
         name = figure_file(number, "transition_sets", theta_deg=None if len(thetas) == 1 else th)
         paths.append(save_figure(transition_sets_plot(sets, title=f"{title}, θ = {th:g}°", points=pts),

@@ -50,7 +50,7 @@ def test_engine_sets_solve_the_extended_system(theta):
     in V_A at the same V_D, converges back to the engine's V_A within 1e-6 relative (the issue's bound; both
     solve their equations to ~1e-10, so a different set or a wrong equation would show as ≥ 1e-3)."""
     m = paper_model(theta)
-    sets = transition_sets_engine(m)
+    sets = transition_sets_engine(m, vd_range_V=(2.0, 60.0), va_max_V=80.0)
     assert sorted(c.kind for c in sets.curves) == ["B", "DL", "H"], sets.message
     for c in sets.curves:
         system = ExtendedSystem(c.kind, m.nondim, float(m.vd_V))
@@ -135,6 +135,18 @@ def test_engine_sets_raise_no_raw_numpy_warning():
         transition_sets_engine(lowvolt_model(), vd_range_V=(1.5, 20.0), va_max_V=24.0)
 
 
+def test_transition_sets_default_to_the_devices_own_range(capsys):
+    """Without --vd-min/--vd-max the sets span the device's voltage range (dynamics.batch.ranges), not the
+    paper's 2-60 V: on the low-voltage device all three are found below its 24 V top."""
+    vr = voltage_range(lowvolt_model())
+    assert main(["transition-sets", "--device", str(LOWVOLT), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert sorted(c["kind"] for c in data["curves"]) == ["B", "DL", "H"]
+    assert data["vd_range_V"] == pytest.approx([vr.lo_V, vr.hi_V], rel=1e-12)
+    for c in data["curves"]:
+        assert max(c["va_V"]) <= vr.hi_V and vr.lo_V <= min(c["vd_V"]) and max(c["vd_V"]) <= vr.hi_V
+
+
 def test_transition_sets_cli_honours_the_vd_range_on_the_engine(capsys):
     assert main(["transition-sets", "--device", str(LOWVOLT), "--vd-min", "2", "--vd-max", "12", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
@@ -153,7 +165,7 @@ def test_engine_sets_with_the_exact_force_solve_the_exact_extended_system():
     """The same check for the exact comb force (the engine's series of f against the quadrature), 5 points
     per set, 1e-6 relative."""
     m = paper_model()
-    sets = transition_sets_engine(m, force_law="exact")
+    sets = transition_sets_engine(m, vd_range_V=(2.0, 60.0), va_max_V=80.0, force_law="exact")
     assert sorted(c.kind for c in sets.curves) == ["B", "DL", "H"], sets.message
     for c in sets.curves:
         system = ExtendedSystem(c.kind, m.nondim, float(m.vd_V), "exact")
