@@ -54,7 +54,7 @@ from dynamics.errors import DynamicsError
 from dynamics.numerics import bisect, crossings
 
 __all__ = ["TRANSITION_KINDS", "TransitionCurve", "TransitionSets", "ExtendedSystem", "transition_sets",
-           "MAX_RAY_POINTS"]
+           "MAX_RAY_POINTS", "DEFAULT_RAY_POINTS"]
 
 log = logging.getLogger(__name__)
 Array = NDArray[np.float64]
@@ -64,8 +64,9 @@ TRANSITION_KINDS = {"H": "A|B (hysteresis: fold pair born at a cusp)",
                     "B": "B|C (bifurcation: the response curve pinches into two)",
                     "DL": "C|D (double limit: the two curves' folds at one frequency)"}
 _VSCALE = 10.0          # voltages enter the unknowns in units of 10 V
-#: Most voltages of the seed ray (one region classification each, ≈ 0.05 s, plus bisections).
+#: Most voltages of the seed ray (one region classification each, ≈ 0.05 s, plus bisections), and the default.
 MAX_RAY_POINTS = 200
+DEFAULT_RAY_POINTS = 30
 _TRANSITION_OPTIONS = ContinuationOptions(ds_initial=0.02, ds_min=1e-6, ds_max=0.12, max_steps=600,
                                           max_turn_rad=0.35, newton=NewtonOptions(tol=1e-9, max_iter=10))
 
@@ -320,8 +321,8 @@ def transition_sets(model: GyroscopeModel, *, vd_range_V: tuple[float, float] = 
     va_max_V : float
         Stop a curve when V_A exceeds this (V).
     ray_V : array, optional
-        Voltages V_A = V_D scanned for seeds (default 4 … 60 V every 2 V; at most
-        :data:`MAX_RAY_POINTS`), scanned up to the last one where the averaging holds.
+        Voltages V_A = V_D scanned for seeds (default :data:`DEFAULT_RAY_POINTS` geometric over
+        `vd_range_V`; at most :data:`MAX_RAY_POINTS`), scanned up to the last one where the averaging holds.
 
     Raises
     ------
@@ -336,7 +337,8 @@ def transition_sets(model: GyroscopeModel, *, vd_range_V: tuple[float, float] = 
                             f"finger gap); got {vd_range_V!r}.")
     if not (0 < va_max_V <= v_max):
         raise DynamicsError(f"va_max_V must be in (0, {v_max:.4g}] V; got {va_max_V!r}.")
-    grid = np.arange(4.0, 60.0 + 1e-9, 2.0) if ray_V is None else np.asarray(ray_V, dtype=float).ravel()
+    grid = (np.geomspace(lo, min(hi, 0.5 * v_max), DEFAULT_RAY_POINTS) if ray_V is None
+            else np.asarray(ray_V, dtype=float).ravel())
     if not (2 <= grid.size <= MAX_RAY_POINTS and np.all(np.isfinite(grid) & (grid > 0) & (2 * grid <= v_max))
             and np.all(np.diff(grid) > 0)):
         raise DynamicsError(f"ray_V must be 2 to {MAX_RAY_POINTS} increasing voltages in (0, {v_max / 2:.4g}] V; "

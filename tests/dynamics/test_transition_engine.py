@@ -175,3 +175,24 @@ def test_engine_sets_with_the_exact_force_solve_the_exact_extended_system():
             w0 = np.concatenate([c.states[k], [1.001 * c.va_V[k] / 10.0, c.vd_V[k] / 10.0]])
             res = correct(system.fun, w0, t_fix, NewtonOptions(tol=1e-11, max_iter=30))
             assert res is not None and res[0][-2] * 10.0 == pytest.approx(c.va_V[k], rel=1e-6), (c.kind, k)
+
+
+@pytest.mark.slow
+def test_continuation_seeded_on_the_devices_own_ray_finds_the_same_sets():
+    """The check path (dynamics.averaging.transition, its ray now geometric over the requested range, not the
+    paper's 4-60 V) finds all three sets on the low-voltage device too, on the engine's curves: V_A at the
+    continuation's points, interpolated linearly between the engine's 48 points (error below 1e-3 at their
+    spacing), within 1e-3 relative."""
+    from dynamics.averaging.transition import transition_sets
+
+    m = lowvolt_model()
+    vr = voltage_range(m)
+    today = transition_sets(m, vd_range_V=(vr.lo_V, vr.hi_V), va_max_V=vr.hi_V)
+    fast = {c.kind: c for c in transition_sets_engine(m).curves}
+    assert sorted(c.kind for c in today.curves) == ["B", "DL", "H"], today.message
+    for c in today.curves:
+        e = fast[c.kind]
+        inside = (c.vd_V > e.vd_V[0]) & (c.vd_V < e.vd_V[-1])
+        assert inside.sum() >= 10, c.kind
+        va = np.exp(np.interp(np.log(c.vd_V[inside]), np.log(e.vd_V), np.log(e.va_V)))
+        assert np.max(np.abs(va / c.va_V[inside] - 1)) < 1e-3, c.kind
