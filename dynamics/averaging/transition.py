@@ -18,8 +18,10 @@ extended system is a central difference of these exact quantities.
 
 Seeds come from the response-curve topology (:func:`dynamics.averaging.regions.curve_topology`) along the
 ray V_A = V_D: where the topology changes (A|B → H, B|C → B, C|D → DL) the threshold is bisected and the
-response there gives the initial guess. (H and B are also boundaries of the regions A–D; DL bounds the
-topology, and region C ends below it where a down-sweep's jump starts to overshoot X_p.) The drive does not depend on the sense, so G is the drive pair alone.
+response there gives the initial guess. (H is also the region boundary A|B; B is one only at low V_D; DL
+bounds the topology, and region C ends below it where a down-sweep's jump starts to overshoot X_p. The
+batched engine finds the same sets as topology boundaries, :mod:`dynamics.batch.boundaries`; this
+continuation is its check.) The drive does not depend on the sense, so G is the drive pair alone.
 
 The sets are averaging results and hold where the averaging does
 (:mod:`dynamics.averaging.validity`): the ray is scanned up to its last voltage inside that range and a
@@ -52,7 +54,7 @@ from dynamics.errors import DynamicsError
 from dynamics.numerics import bisect, crossings
 
 __all__ = ["TRANSITION_KINDS", "TransitionCurve", "TransitionSets", "ExtendedSystem", "transition_sets",
-           "MAX_RAY_POINTS"]
+           "MAX_RAY_POINTS", "DEFAULT_RAY_POINTS"]
 
 log = logging.getLogger(__name__)
 Array = NDArray[np.float64]
@@ -62,8 +64,9 @@ TRANSITION_KINDS = {"H": "A|B (hysteresis: fold pair born at a cusp)",
                     "B": "B|C (bifurcation: the response curve pinches into two)",
                     "DL": "C|D (double limit: the two curves' folds at one frequency)"}
 _VSCALE = 10.0          # voltages enter the unknowns in units of 10 V
-#: Most voltages of the seed ray (one region classification each, ≈ 0.05 s, plus bisections).
+#: Most voltages of the seed ray (one region classification each, ≈ 0.05 s, plus bisections), and the default.
 MAX_RAY_POINTS = 200
+DEFAULT_RAY_POINTS = 30
 _TRANSITION_OPTIONS = ContinuationOptions(ds_initial=0.02, ds_min=1e-6, ds_max=0.12, max_steps=600,
                                           max_turn_rad=0.35, newton=NewtonOptions(tol=1e-9, max_iter=10))
 
@@ -87,7 +90,10 @@ class ExtendedSystem:
 
     def residual(self, w: Array) -> Array:
         va, vd = w[-2] * _VSCALE, w[-1] * _VSCALE
-        if not (vd > 0 and np.all(np.isfinite(w))):
+        sigma = w[-3]
+        # a continuation trial may step to V_D <= 0 or to Omega^2 = 1 + sigma <= 0 (no frequency): no residual
+        # there (NaN), which the corrector rejects and retries with a shorter step
+        if not (vd > 0 and 1.0 + sigma > 0 and np.all(np.isfinite(w))):
             return np.full(self.n, np.nan)
         flow = SlowFlow(self.params_at(vd, va), self.force_law)
         xi = self.xi
@@ -315,8 +321,8 @@ def transition_sets(model: GyroscopeModel, *, vd_range_V: tuple[float, float] = 
     va_max_V : float
         Stop a curve when V_A exceeds this (V).
     ray_V : array, optional
-        Voltages V_A = V_D scanned for seeds (default 4 … 60 V every 2 V; at most
-        :data:`MAX_RAY_POINTS`), scanned up to the last one where the averaging holds.
+        Voltages V_A = V_D scanned for seeds (default :data:`DEFAULT_RAY_POINTS` geometric over
+        `vd_range_V`; at most :data:`MAX_RAY_POINTS`), scanned up to the last one where the averaging holds.
 
     Raises
     ------
@@ -331,7 +337,8 @@ def transition_sets(model: GyroscopeModel, *, vd_range_V: tuple[float, float] = 
                             f"finger gap); got {vd_range_V!r}.")
     if not (0 < va_max_V <= v_max):
         raise DynamicsError(f"va_max_V must be in (0, {v_max:.4g}] V; got {va_max_V!r}.")
-    grid = np.arange(4.0, 60.0 + 1e-9, 2.0) if ray_V is None else np.asarray(ray_V, dtype=float).ravel()
+    grid = (np.geomspace(lo, min(hi, 0.5 * v_max), DEFAULT_RAY_POINTS) if ray_V is None
+            else np.asarray(ray_V, dtype=float).ravel())
     if not (2 <= grid.size <= MAX_RAY_POINTS and np.all(np.isfinite(grid) & (grid > 0) & (2 * grid <= v_max))
             and np.all(np.diff(grid) > 0)):
         raise DynamicsError(f"ray_V must be 2 to {MAX_RAY_POINTS} increasing voltages in (0, {v_max / 2:.4g}] V; "

@@ -113,21 +113,31 @@ def _cmd_region(args: argparse.Namespace) -> None:
 
 def _cmd_transition_sets(args: argparse.Namespace) -> None:
     from dynamics.averaging.transition import transition_sets
+    from dynamics.batch import boundaries
+
+    from dynamics.batch.ranges import voltage_range
 
     model = model_from_args(args, vd_V=30.0, va_V=30.0)
     v_max = model.max_voltage_V
-    if not 0 < args.vd_min < args.vd_max <= v_max:
+    device_range = voltage_range(model)
+    vd_min = device_range.lo_V if args.vd_min is None else args.vd_min
+    vd_max = device_range.hi_V if args.vd_max is None else args.vd_max
+    if not 0 < vd_min < vd_max <= v_max:
         raise DynamicsError(f"--vd-min and --vd-max must satisfy 0 < --vd-min < --vd-max <= {v_max:.4g} V (the "
-                            f"breakdown voltage of the finger gap); got {args.vd_min!r}, {args.vd_max!r}.")
-    with show_progress(transition_module, verbose=getattr(args, "verbose", False)):   # progress: ray, then each set
-        sets = transition_sets(model, vd_range_V=(args.vd_min, args.vd_max), force_law=args.force_law)
+                            f"breakdown voltage of the finger gap); got {vd_min!r}, {vd_max!r}.")
+    engine = args.method == "engine"
+    solve = boundaries.transition_sets_engine if engine else transition_sets
+    with show_progress(boundaries if engine else transition_module,   # progress: the map or the ray, then each set
+                       verbose=getattr(args, "verbose", False)):
+        sets = solve(model, vd_range_V=(vd_min, vd_max), va_max_V=min(device_range.hi_V, v_max),
+                     force_law=args.force_law)
     data = sets.to_dict()
     if args.plot is not None:
         from dynamics.report.plots import save_figure, transition_sets_plot
 
         save_figure(transition_sets_plot(sets, title=figure_title(
             model, f"θ={args.theta:g}°, N factor {model.params.force_factor:g}"),
-            points=_labelled_points(model, args.vd_min, args.vd_max, args.force_law)), args.plot)
+            points=_labelled_points(model, vd_min, vd_max, args.force_law)), args.plot)
         data["plot"] = str(args.plot)
     if args.json:
         emit(data, True, model)
@@ -145,15 +155,16 @@ LABELLED_POINTS = 5
 def _labelled_points(model: GyroscopeModel, vd_min: float, vd_max: float,
                      force_law: str) -> list[tuple[float, float, str]]:
     """Points on V_A = V_D spread geometrically over the plotted V_D range, each labelled with the region the
-    continuation finds there for this device ("-" where the averaging does not hold)."""
-    out = []
-    for v in np.geomspace(vd_min, vd_max, LABELLED_POINTS + 2)[1:-1]:
-        try:
-            m = model.with_operating_point(vd_V=float(v), va_V=float(v))
-            out.append((float(v), float(v), classify_region(m, force_law=force_law).region))
-        except DynamicsError:
-            out.append((float(v), float(v), "-"))
-    return out
+    batched engine finds there for this device ("-" where the averaging does not hold or V_D + V_A is above
+    the breakdown voltage)."""
+    from dynamics.batch.engine import classify_regions
+
+    v = np.geomspace(vd_min, vd_max, LABELLED_POINTS + 2)[1:-1]
+    regions = np.full(v.size, "-", dtype="<U1")
+    fits = 2.0 * v <= model.max_voltage_V
+    if np.any(fits):
+        regions[fits] = classify_regions(model, vd_V=v[fits], va_V=v[fits], force_law=force_law).region
+    return [(float(a), float(a), str(r)) for a, r in zip(v, regions)]
 
 
 def add_subcommands(sub: Any) -> None:
@@ -185,14 +196,14 @@ def add_subcommands(sub: Any) -> None:
                     details="Frequency responses at the paper's operating points, RK4 sweeps over them and the "
                             "transition sets at theta = 0.",
                     example="averaging-figures --out out/figs --rk-points 40",
-                    expected_time="about 40 s (about 8 s with --no-sets)")
+                    expected_time="about 15 s (about 8 s with --no-sets)")
     p.add_argument("--out", type=output_dir, default=Path("figures"), help="output directory")
     add_model_options(p, vd=False, va=False, theta=False, temperature=False, omega_z=False, freeze=False,
                       extrapolate=False)
     p.add_argument("--rk-points", type=integer("--rk-points", 0, MAX_FIGURE_RK_POINTS), default=60,
                    help=f"RK stations per sweep for Fig. 14, 0 (none) or 2 to {MAX_FIGURE_RK_POINTS}")
     p.add_argument("--no-sets", action="store_true",
-                   help="skip the transition sets, about 30 s of the run (default: draw them)")
+                   help="skip the transition sets, a few seconds of the run (default: draw them)")
     p.set_defaults(func=_cmd_averaging_figures)
 
     p = add_command(sub, "region", "classify an operating point into regions A-D (Fig. 12)",
@@ -211,17 +222,25 @@ def add_subcommands(sub: Any) -> None:
     p.set_defaults(func=_cmd_region)
 
     p = add_command(sub, "transition-sets", "transition sets B, H, DL in the V_D-V_A plane (Figs. 12-15)",
-                    details="Scans regions along V_A = V_D for seeds, then continues each set's extended "
-                            "system in V_D; a set ends at pull-in, at the voltage bounds or where the averaging "
-                            "stops holding.",
+                    details="engine (default): maps the response curve's topology on the batched engine over "
+                            "the V_D range and solves each set as the boundary between the topologies on either "
+                            "side (Newton on the engine's curve function); newton: scans regions along "
+                            "V_A = V_D for seeds, then continues each set's extended system in V_D (the "
+                            "check). A set ends at pull-in, at the voltage bounds or where the averaging stops "
+                            "holding.",
                     example="transition-sets --theta 0 --json --plot out/sets.png",
-                    expected_time="about 7-15 s per angle")
+                    expected_time="about 1 s per angle (7-15 s with --method newton)")
     add_model_options(p, vd=False, va=False)
-    p.add_argument("--vd-min", type=number("--vd-min"), default=2.0,
-                   help="lowest V_D of the continuation in V, > 0")
-    p.add_argument("--vd-max", type=number("--vd-max"), default=60.0,
-                   help="highest V_D in V, > --vd-min and at most the finger gap's breakdown voltage")
+    p.add_argument("--vd-min", type=number("--vd-min"), default=None,
+                   help="lowest V_D of the sets in V, > 0 (default: the bottom of the device's voltage range, "
+                        "dynamics.batch.ranges.voltage_range)")
+    p.add_argument("--vd-max", type=number("--vd-max"), default=None,
+                   help="highest V_D in V, > --vd-min and at most the finger gap's breakdown voltage (default: the "
+                        "top of the device's range, which also bounds V_A)")
     add_force_law_option(p, default="taylor", help="forces averaged")
+    p.add_argument("--method", choices=("engine", "newton"), default="engine",
+                   help="engine: topology map and Newton on the batched engine; newton: the extended system "
+                        "continued in V_D (default: engine)")
     p.add_argument("--json", action="store_true", help="print JSON (default: a summary)")
     p.add_argument("--plot", type=output_file, default=None, metavar="PNG", help="also save a plot (default: none)")
     p.set_defaults(func=_cmd_transition_sets)
