@@ -17,7 +17,8 @@ For a rough pass set (fine fractal structure) the gain vanishes and Wilson is ab
 anti-conservative by more than the i.i.d. case's own error.
 
 Stopping rule. With ``target_half_width`` the sample doubles (256, 512, …) until the Wilson half-width is at most
-that, or ``max_samples`` is reached (stated in the result).
+that, or ``max_samples`` is reached (stated in the result). With ``n_samples`` the chips are evaluated in blocks of
+``block_size`` (the progress line's steps; the chips are the sequence's first n_samples whatever the blocks).
 
 Ranking. For each spread parameter the failure indicator is binned on the parameter's own quantile (8 bins of
 equal probability; for n a power of two every bin holds exactly n/8 Sobol' points) and the correlation ratio
@@ -43,7 +44,7 @@ from scipy.stats import qmc
 
 from dynamics.errors import ParameterError
 
-__all__ = ["inverse_cdf", "CONFIDENCE", "MAX_SAMPLES", "FIRST_BLOCK", "RANKING_BINS", "ChipChecks", "YieldStats",
+__all__ = ["inverse_cdf", "CONFIDENCE", "MAX_SAMPLES", "FIRST_BLOCK", "BLOCK_SIZE", "RANKING_BINS", "ChipChecks", "YieldStats",
            "wilson_interval", "spread_dimensions", "sample_spread", "estimate_yield", "failure_ranking",
            "worst_chips"]
 
@@ -55,6 +56,9 @@ CONFIDENCE = 0.95
 MAX_SAMPLES = 1 << 20
 #: First block of the stopping rule (a power of two).
 FIRST_BLOCK = 256
+#: Chips per block with a fixed n_samples (a power of two: the batched engine is fastest on large batches, and
+#: a block is the unit of progress).
+BLOCK_SIZE = 4096
 #: Quantile bins of the failure ranking (dyadic: exact Sobol' balance).
 RANKING_BINS = 8
 #: Worst chips reported.
@@ -203,7 +207,7 @@ Progress = Callable[[int, int, float, float, float], None]
 def estimate_yield(evaluate: Callable[[dict[str, Array], int], ChipChecks], spread: Mapping[str, Any], *,
                    seed: int = 0, n_samples: int | None = None, target_half_width: float | None = None,
                    max_samples: int = MAX_SAMPLES, progress: Progress | None = None,
-                   confidence: float = CONFIDENCE) -> YieldStats:
+                   confidence: float = CONFIDENCE, block_size: int = BLOCK_SIZE) -> YieldStats:
     """Sample the spread, evaluate the chips and summarise.
 
     Parameters
@@ -217,6 +221,8 @@ def estimate_yield(evaluate: Callable[[dict[str, Array], int], ChipChecks], spre
         Stop when the Wilson half-width is at most this (in (0, 0.5)); default 0.01 when neither is given.
     progress : callable, optional
         ``progress(done, n_pass, ci_low, ci_high, eta_s)`` after each block.
+    block_size : int
+        Chips per block with `n_samples` (1 … MAX_SAMPLES).
     """
     if not (isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and 0 <= seed < 2**63):
         raise ParameterError(f"seed must be a whole number in [0, 2^63); got {seed!r}.")
@@ -226,6 +232,8 @@ def estimate_yield(evaluate: Callable[[dict[str, Array], int], ChipChecks], spre
         raise ParameterError("give either n_samples (--samples) or target_half_width (--target-half-width), not both.")
     if n_samples is not None and not (isinstance(n_samples, (int, np.integer)) and 1 <= n_samples <= max_samples):
         raise ParameterError(f"n_samples must be a whole number in [1, {max_samples}]; got {n_samples!r}.")
+    if not (isinstance(block_size, (int, np.integer)) and 1 <= block_size <= MAX_SAMPLES):
+        raise ParameterError(f"block_size must be a whole number in [1, {MAX_SAMPLES}]; got {block_size!r}.")
     if n_samples is None:
         target_half_width = 0.01 if target_half_width is None else target_half_width
         if not (isinstance(target_half_width, (int, float)) and 0 < target_half_width < 0.5):
@@ -235,11 +243,9 @@ def estimate_yield(evaluate: Callable[[dict[str, Array], int], ChipChecks], spre
     blocks: list[int] = []
     if n_samples is not None:
         left = int(n_samples)
-        size = FIRST_BLOCK
         while left > 0:                        # blocks only for progress; the points are the first n_samples
-            blocks.append(min(size, left))
+            blocks.append(min(int(block_size), left))
             left -= blocks[-1]
-            size *= 2
     u_parts: list[Array] = []
     checks_parts: list[ChipChecks] = []
     values_parts: list[dict[str, Array]] = []

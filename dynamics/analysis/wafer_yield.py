@@ -9,7 +9,8 @@ voltages as array axes:
 1. the groups of every (chip, T, V) point at once (:func:`dynamics.batch.nondim_batch`, the sense mode's own
    r, ξ_s, γ_s included) and the region of each (:func:`dynamics.batch.classify`);
 2. where a spec needs the output (S, δ_NL, output change), the drive state the up-sweep is on at Ω (a
-   vectorised quasi-static sweep from Ω − 0.1, as :func:`dynamics.analysis.sensitivity.sensitivity`), then
+   vectorised quasi-static sweep from Ω − 0.1, as :func:`dynamics.analysis.sensitivity.sensitivity`; in a few
+   stations where the region's own trace shows no fold below Ω, see :func:`_fold_free_below`), then
    the sense amplitude over the rate grid
    (:func:`dynamics.averaging.sense.sense_amplitudes`) and S, δ_NL of eqs. (33)–(34);
 3. the frequency split f_sense − f_drive, and for a voltage-margin spec the regions at the eight neighbours
@@ -30,10 +31,11 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from dynamics.analysis.population import (CONFIDENCE, ChipChecks, YieldStats, estimate_yield, failure_ranking,
-                                          sample_spread, spread_dimensions, wilson_interval, worst_chips)
+from dynamics.analysis.population import (CONFIDENCE, MAX_SAMPLES, ChipChecks, YieldStats, estimate_yield,
+                                          failure_ranking, sample_spread, spread_dimensions, wilson_interval,
+                                          worst_chips)
 from dynamics.averaging.sense import sense_amplitudes
-from dynamics.batch.engine import _Cols, _linear_state, classify
+from dynamics.batch.engine import MAX_CHUNK_POINTS, _linear_state, classify
 from dynamics.batch.params import NondimBatch, nondim_batch
 from dynamics.batch.trace import steady_state_at
 from dynamics.core.model import GyroscopeModel
@@ -48,12 +50,23 @@ Array = NDArray[np.float64]
 SPEC_NAMES = ("region", "sensitivity", "nonlinearity", "output_change", "frequency_split", "voltage_margin")
 #: Most voltage pairs of one yield map.
 MAX_MAP_POINTS = 10_000
-#: (chip, T, V) points evaluated together (memory: a few hundred arrays of this length, well under 1 GB).
+#: (chip, T, V) points evaluated together, in one engine call (memory: a few hundred arrays of this length,
+#: well under 1 GB).
 POINTS_PER_BLOCK = 50_000
+#: Chip chunks per block of a fixed-size yield (a block is one step of the progress line).
+BLOCKS_OF_CHUNKS = 4
 #: The up-sweep that brings each drive to its working frequency: span in Ω and stations (those of
 #: :func:`dynamics.analysis.sensitivity.sensitivity`, whose Ω step is 1e-3, are 0.1 and 100).
 SWEEP_SPAN = 0.1
 SWEEP_STATIONS = 50
+#: A station of the sweep is accepted when its Newton state lies within this of the previous one [x0].
+SWEEP_MAX_JUMP = 0.05
+#: The adaptive sweep (where the curve has no fold below Ω): its amplitude change aimed at per station [x0],
+#: first Ω step, smallest Ω step and most stations before it hands the point to the even sweep.
+ADAPTIVE_TARGET_STEP = 0.02
+ADAPTIVE_FIRST_STEP = 0.02
+ADAPTIVE_MIN_STEP = 1e-5
+ADAPTIVE_MAX_STATIONS = 80
 #: Geometric keys of the spread that are not [gyroscope] fields.
 _PROCESS_KEYS = ("theta_deg", "theta_mismatch_deg", "edge_shift_m", "height_m")
 
@@ -155,11 +168,11 @@ def _chip_batch(model: GyroscopeModel, values: Mapping[str, Array], temperatures
                         stiffness_axes=axes or None, **overrides)
 
 
-def _sub(cols: Mapping[str, Array], idx: NDArray[np.intp]) -> _Cols:
-    return _Cols({k: v[idx] for k, v in cols.items()})
+def _rows(cols: Mapping[str, Array], idx: NDArray[np.intp]) -> dict[str, Array]:
+    return {k: v[idx] for k, v in cols.items()}
 
 
-def _drive_on_up_sweep(cols: _Cols, Omega: Array, a_lim: Array, law: str) -> Array:
+def _drive_on_up_sweep(cols: Mapping[str, Array], Omega: Array, a_lim: Array, law: str) -> Array:
     """Drive amplitude (x0) of the state an up-sweep holds at Ω, per point; NaN where none (pull-in).
 
     As :func:`dynamics.analysis.sensitivity.sensitivity`: a quasi-static sweep from Ω − :data:`SWEEP_SPAN`
@@ -171,7 +184,7 @@ def _drive_on_up_sweep(cols: _Cols, Omega: Array, a_lim: Array, law: str) -> Arr
     for k in range(1, SWEEP_STATIONS + 1):
         Om = Omega - SWEEP_SPAN * (1.0 - k / SWEEP_STATIONS)
         An, tn, conv, _ = steady_state_at(cols, A, th, sigma_of(Om), law, None, iters=12)
-        close = conv & (np.abs(An - A) < 0.05) & (An < a_lim)
+        close = conv & (np.abs(An - A) < SWEEP_MAX_JUMP) & (An < a_lim)
         A, th = np.where(close, An, A), np.where(close, tn, th)
         lost = np.flatnonzero(~close & ok)
         if lost.size:
@@ -180,11 +193,56 @@ def _drive_on_up_sweep(cols: _Cols, Omega: Array, a_lim: Array, law: str) -> Arr
     return np.where(ok & (A < a_lim), A, np.nan)
 
 
-def _restart(cols: _Cols, Omega: Array, a_lim: Array, law: str, idx: NDArray[np.intp], A: Array,
+def _drive_on_adaptive_sweep(cols: Mapping[str, Array], Omega: Array, a_lim: Array, law: str) -> Array:
+    """The up-sweep of :func:`_drive_on_up_sweep` with its Ω steps sized per point so that each station moves
+    the state by about :data:`ADAPTIVE_TARGET_STEP` (and always less than :data:`SWEEP_MAX_JUMP`): far from
+    resonance a few long steps, near it short ones. For curves with no fold below Ω (:func:`_fold_free_below`),
+    where the state the sweep carries is the curve's one state at each Ω; NaN where it cannot keep within
+    the jump limit (the even sweep then decides)."""
+    n = Omega.size
+    Om = Omega - SWEEP_SPAN
+    A, th, ok = _restart(cols, Om, a_lim, law, np.arange(n), np.zeros(n), np.zeros(n))
+    h = np.full(n, ADAPTIVE_FIRST_STEP)
+    live = np.flatnonzero(ok)
+    for _ in range(ADAPTIVE_MAX_STATIONS):
+        if live.size == 0:
+            break
+        Om_t = np.minimum(Om[live] + h[live], Omega[live])
+        An, tn, conv, _ = steady_state_at(_rows(cols, live), A[live], th[live], Om_t**2 - 1.0, law, None, iters=12)
+        dA = np.abs(An - A[live])
+        acc = conv & (dA < SWEEP_MAX_JUMP) & (An < a_lim[live])
+        i = live[acc]
+        A[i], th[i], Om[i] = An[acc], tn[acc], Om_t[acc]
+        h[i] *= np.minimum(2.0, ADAPTIVE_TARGET_STEP / np.maximum(dA[acc], 1e-300))
+        j = live[~acc]
+        h[j] *= 0.25
+        ok[j[h[j] < ADAPTIVE_MIN_STEP]] = False
+        live = live[ok[live] & (Om[live] < Omega[live])]
+    ok[live] = False                                   # out of stations
+    return np.where(ok, A, np.nan)
+
+
+def _fold_free_below(reg: Any, Omega: Array) -> NDArray[np.bool_]:
+    """Per flattened point: whether the drive curve the region was traced on (from the window's low end) has
+    neither a fold nor a pull-in below Ω, with the approach sweep [Ω − :data:`SWEEP_SPAN`, Ω] inside the
+    region's window. There the curve is single-valued up to Ω, and the adaptive sweep
+    (:func:`_drive_on_adaptive_sweep`) ends on the same state as the even one: topology A; B with its two folds above Ω;
+    C or D with the first fold of the curve from the low end above Ω (:mod:`dynamics.batch.engine`)."""
+    topo = reg.topology.ravel()
+    up, down = reg.up_jump_Omega.ravel(), reg.down_jump_Omega.ravel()
+    lo, hi = reg.window
+    with np.errstate(invalid="ignore"):
+        inside = (Omega - SWEEP_SPAN >= lo) & (Omega <= hi)
+        b = (topo == "B") & (reg.n_folds.ravel() == 2) & (np.fmin(up, down) > Omega)
+        cd = ((topo == "C") | (topo == "D")) & (up > Omega)
+    return inside & ((topo == "A") | b | cd)
+
+
+def _restart(cols: Mapping[str, Array], Omega: Array, a_lim: Array, law: str, idx: NDArray[np.intp], A: Array,
              th: Array) -> tuple[Array, Array, NDArray[np.bool_]]:
     """Newton from the small-amplitude state at Ω for the points `idx` (the others keep A, θ)."""
     A, th = A.copy(), th.copy()
-    c = _sub(cols, idx)
+    c = _rows(cols, idx)
     A0, t0 = _linear_state(c, Omega[idx])
     An, tn, conv, _ = steady_state_at(c, np.minimum(A0, 0.5 * a_lim[idx]), t0, Omega[idx] ** 2 - 1.0, law, None, iters=60)
     A[idx], th[idx] = An, tn
@@ -229,7 +287,7 @@ def evaluate_chips(model: GyroscopeModel, values: Mapping[str, Array], *, vd_V: 
         sl = slice(start, min(vd.size, start + block))
         batch = _chip_batch(wmodel, values, T, vd[sl], va[sl])
         shape = batch.shape                                        # (n, nT, nV)
-        reg = classify(batch, force_law=force_law)
+        reg = classify(batch, force_law=force_law, chunk_points=min(batch.size, MAX_CHUNK_POINTS))
         region = reg.region
         ok_region = np.isin(region, allowed)                        # (n, nT, nV)
         viol: dict[str, Array] = {"region": np.where(ok_region[:, :n_op].all(axis=1), 0.0, 1.0)}
@@ -253,8 +311,7 @@ def evaluate_chips(model: GyroscopeModel, values: Mapping[str, Array], *, vd_V: 
                 if lim > 0 else np.where(split_max > 0, np.inf, 0.0)
         if needs_output:
             Omega = (omega_ref / batch.omega_x_rad_per_s).ravel()
-            S, dnl, As_full = _output(batch, flat, reg, ok_region.ravel(), Omega, rates_rad_per_s, full_scale,
-                                      force_law)
+            S, dnl, As_full = _output(batch, reg, ok_region.ravel(), Omega, rates_rad_per_s, full_scale, force_law)
             S, dnl, As_full = (a.reshape(shape) for a in (S, dnl, As_full))
             change = As_full / As_full[:, i_ref:i_ref + 1] - 1.0
             S_min = np.min(S[:, :n_op], axis=1)
@@ -278,7 +335,7 @@ def evaluate_chips(model: GyroscopeModel, values: Mapping[str, Array], *, vd_V: 
     return out
 
 
-def _output(batch: NondimBatch, flat: Mapping[str, Array], reg: Any, ok: NDArray[np.bool_], Omega: Array,
+def _output(batch: NondimBatch, reg: Any, ok: NDArray[np.bool_], Omega: Array,
             rates: Array, full_scale: float, law: str) -> tuple[Array, Array, Array]:
     """S [m/(rad/s)], δ_NL and A_s at full scale [m] per flattened point (NaN where not evaluated)."""
     N = batch.size
@@ -288,12 +345,18 @@ def _output(batch: NondimBatch, flat: Mapping[str, Array], reg: Any, ok: NDArray
     idx = np.flatnonzero(ok)
     if idx.size == 0:
         return S, dnl, As_full
-    cols = _sub(flat, idx)
+    pts = batch.take(idx)
+    cols = pts.fields
     x0 = cols["x0_m"]
     a_lim = reg.pull_in_amplitude_m.ravel()[idx] / x0
-    A1 = _drive_on_up_sweep(cols, Omega[idx], a_lim, law)
+    Om = Omega[idx]
+    A1 = np.full(idx.size, np.nan)
+    fast = np.flatnonzero(_fold_free_below(reg, Omega)[idx])
+    A1[fast] = _drive_on_adaptive_sweep(_rows(cols, fast), Om[fast], a_lim[fast], law)
+    even = np.flatnonzero(np.isnan(A1))              # a fold below Ω, or the adaptive sweep lost its state
+    A1[even] = _drive_on_up_sweep(_rows(cols, even), Om[even], a_lim[even], law)
     G_rates = (cols["G"] / full_scale)[:, None] * rates[None, :]
-    A2 = sense_amplitudes(cols, A1, Omega[idx], G_rates, force_law=law, amplitude_limit=a_lim) * x0[:, None]
+    A2 = sense_amplitudes(pts, A1, Om, G_rates, force_law=law, amplitude_limit=a_lim) * x0[:, None]
     den = float(np.sum(rates * rates))
     s = (A2 @ rates) / den
     scale = np.abs(s) * float(np.max(np.abs(rates)))
@@ -321,12 +384,16 @@ def _margin_violation(model: GyroscopeModel, values: Mapping[str, Array], T: Arr
 # Public entry points
 # ---------------------------------------------------------------------------------------------------
 
-def _chunked(evaluate: Callable[[dict[str, Array]], Any], scheduler: Any, chunk: int) -> Callable[[dict[str, Array]], Any]:
+def _chunked(evaluate: Callable[[dict[str, Array]], Any], scheduler: Any,
+             chunk: int) -> Callable[[dict[str, Array], dict[str, Array] | None], Any]:
     """`evaluate` over chip chunks of `chunk`, locally or on a Dask scheduler (same chunks, same order: the
-    results are identical)."""
-    def run(values: dict[str, Array]) -> Any:
+    results are identical); `extra` chips (the nominal one) ride along at the end of the last chunk, so they
+    cost no engine call of their own."""
+    def run(values: dict[str, Array], extra: dict[str, Array] | None = None) -> Any:
         n = next(iter(values.values())).shape[0]
         parts = [{k: v[i:i + chunk] for k, v in values.items()} for i in range(0, n, chunk)]
+        if extra is not None:
+            parts[-1] = {k: np.concatenate([v, extra[k]]) for k, v in parts[-1].items()}
         if scheduler is None:
             return [evaluate(p) for p in parts]
         from dask.distributed import Client   # only for --scheduler: `import dynamics` does not load Dask
@@ -334,6 +401,10 @@ def _chunked(evaluate: Callable[[dict[str, Array]], Any], scheduler: Any, chunk:
         with Client(scheduler) as client:
             return client.gather(client.map(evaluate, parts, pure=False))
     return run
+
+
+def _take(checks: ChipChecks, rows: slice) -> ChipChecks:
+    return ChipChecks({s: v[rows] for s, v in checks.violation.items()}, {q: v[rows] for q, v in checks.detail.items()})
 
 
 def _merge(results: list[list[ChipChecks]]) -> list[ChipChecks]:
@@ -370,12 +441,6 @@ def _describe(spread: Mapping[str, Any]) -> dict[str, Any]:
     return {k: d.to_dict() for k, d in spread.items()}
 
 
-def _nominal_values(spread: Mapping[str, Any], model: GyroscopeModel) -> dict[str, Array]:
-    out = {k: np.full(1, d.nominal) for k, d in spread.items()}
-    out.setdefault("theta_deg", np.full(1, model.theta_deg))
-    return out
-
-
 def _check_voltages(vd: float, va: float) -> None:
     for name, v, lo in (("vd_V", vd, 0.0), ("va_V", va, 0.0)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > lo):
@@ -407,17 +472,23 @@ def yield_estimate(model: GyroscopeModel, spread: Mapping[str, Any], operating: 
     ev = _Evaluator(model, np.array([float(vd_V)]), np.array([float(va_V)]), tuple(operating.temperatures_K),
                     float(operating.reference_K), np.asarray(operating.rates_rad_per_s), spec, force_law)
     run = _chunked(ev, scheduler, chunk_chips)
+    found: list[ChipChecks] = []                           # the nominal chip, evaluated with the first block
 
     def evaluate(values: dict[str, Array], n: int) -> ChipChecks:
         if not values:                                     # nothing spread: every chip is the nominal one
-            one = ev({"theta_deg": np.full(1, model.theta_deg)})[0]
+            one = found[0] if found else ev({})[0]
+            found[:] = [one]
             return ChipChecks({s: np.repeat(v, n) for s, v in one.violation.items()},
                               {q: np.repeat(v, n) for q, v in one.detail.items()})
-        return _merge(run(values))[0]
+        extra = None if found else {k: np.full(1, spread[k].nominal) for k in values}
+        checks = _merge(run(values, extra))[0]
+        if extra is not None:
+            found.append(_take(checks, slice(n, n + 1)))
+        return _take(checks, slice(0, n))
 
     stats = estimate_yield(evaluate, spread, seed=seed, n_samples=n_samples, target_half_width=target_half_width,
-                           progress=progress)
-    nominal = ev(_nominal_values(spread, model))[0]
+                           progress=progress, block_size=min(BLOCKS_OF_CHUNKS * chunk_chips, MAX_SAMPLES))
+    nominal = found[0]
     return YieldResult(stats=stats, vd_V=float(vd_V), va_V=float(va_V),
                        temperatures_K=tuple(operating.temperatures_K), reference_K=float(operating.reference_K),
                        spec=spec.to_dict(), spread=_describe(spread),
@@ -460,14 +531,16 @@ def yield_map(model: GyroscopeModel, spread: Mapping[str, Any], operating: Any, 
     else:
         u = np.zeros((1, 0))
     values = sample_spread(spread, u) if spread else {"theta_deg": np.full(u.shape[0], model.theta_deg)}
-    checks = _merge(_chunked(ev, scheduler, chunk_chips)(values))
     n = u.shape[0]
+    extra = {k: np.full(1, spread[k].nominal if k in spread else model.theta_deg) for k in values}
+    both = _merge(_chunked(ev, scheduler, chunk_chips)(values, extra))     # the sample, then the nominal chip
+    checks = [_take(c, slice(0, n)) for c in both]
+    nominal = [_take(c, slice(n, n + 1)) for c in both]
     shape = VD.shape
     n_pass = np.array([int(np.count_nonzero(c.passed)) for c in checks]).reshape(shape)
     ci = np.array([wilson_interval(int(k), n) for k in n_pass.ravel()]).reshape(shape + (2,))
     failures = {s: np.array([int(np.count_nonzero(c.violation[s] > 0)) if s in c.violation else 0 for c in checks]
                             ).reshape(shape) for s in checks[0].violation}
-    nominal = ev(_nominal_values(spread, model))
     nominal_region = np.array([c.detail["region_at_reference"][0] for c in nominal]).reshape(shape)
     nominal_ok = np.array([c.violation["region"][0] == 0 for c in nominal]).reshape(shape)
     y = n_pass / n
