@@ -14,11 +14,12 @@ voltages as array axes:
    the sense amplitude over the rate grid
    (:func:`dynamics.averaging.sense.sense_amplitudes`) and S, δ_NL of eqs. (33)–(34);
 3. the frequency split f_sense − f_drive, and for a voltage-margin spec the regions at the eight neighbours
-   (V_D ± m, V_A), (V_D, V_A ± m), (V_D ± m/√2, V_A ± m/√2).
+   (V_D ± m, V_A), (V_D, V_A ± m), (V_D ± m/√2, V_A ± m/√2): the four on the axes first, the diagonal four only
+   for the chips that keep an allowed region at all of those.
 
-Violations are relative (0 met, > 0 missed by that fraction of the limit); S, δ_NL and the output change are
-judged only where the chip is in an allowed region at every temperature (elsewhere it already fails
-``region``), and a chip whose drive or sense cannot reach a steady state there misses them (inf).
+Violations are relative (0 met, > 0 missed by that fraction of the limit); S, δ_NL, the output change and the
+voltage margin are judged only where the chip is in an allowed region at every temperature (elsewhere it
+already fails ``region``), and a chip whose drive or sense cannot reach a steady state there misses them (inf).
 """
 
 from __future__ import annotations
@@ -149,9 +150,11 @@ class YieldMap:
 # ---------------------------------------------------------------------------------------------------
 
 def _chip_batch(model: GyroscopeModel, values: Mapping[str, Array], temperatures: Array, vd: Array,
-                va: Array) -> NondimBatch:
-    """Groups of shape (chips, temperatures, voltages)."""
+                va: Array, paired: bool = False) -> NondimBatch:
+    """Groups of shape (chips, temperatures, voltages); `paired`: chip k at voltage pair k only, shape
+    (chips, temperatures, 1)."""
     n = next(iter(values.values())).shape[0] if values else 1
+    volts = (-1, 1, 1) if paired else (1, 1, -1)
     chip = lambda a: np.asarray(a, dtype=float).reshape(n, 1, 1)  # noqa: E731
     overrides = {k: chip(v) for k, v in values.items() if k not in _PROCESS_KEYS}
     if "finger_length_m" in values or "overlap_length_m" in values:
@@ -161,7 +164,7 @@ def _chip_batch(model: GyroscopeModel, values: Mapping[str, Array], temperatures
     axes: dict[str, Any] = {k: chip(values[k]) for k in ("edge_shift_m", "height_m") if k in values}
     if "height_m" in values:
         overrides["thickness_m"] = chip(values["height_m"])          # the comb fingers' height is the section's
-    return nondim_batch(model, vd_V=vd.reshape(1, 1, -1), va_V=va.reshape(1, 1, -1),
+    return nondim_batch(model, vd_V=vd.reshape(volts), va_V=va.reshape(volts),
                         theta_deg=chip(values["theta_deg"]) if "theta_deg" in values else None,
                         temperature_K=temperatures.reshape(1, -1, 1),
                         theta_mismatch_deg=chip(values["theta_mismatch_deg"]) if "theta_mismatch_deg" in values else None,
@@ -249,14 +252,6 @@ def _restart(cols: Mapping[str, Array], Omega: Array, a_lim: Array, law: str, id
     return A, th, conv & (An < a_lim[idx])
 
 
-def _neighbour_voltages(vd: Array, va: Array, margin: float) -> tuple[Array, Array]:
-    d = margin / math.sqrt(2.0)
-    offsets = [(margin, 0), (-margin, 0), (0, margin), (0, -margin), (d, d), (d, -d), (-d, d), (-d, -d)]
-    nvd = np.concatenate([vd + o[0] for o in offsets])
-    nva = np.concatenate([va + o[1] for o in offsets])
-    return nvd, nva
-
-
 def evaluate_chips(model: GyroscopeModel, values: Mapping[str, Array], *, vd_V: Sequence[float] | Array,
                    va_V: Sequence[float] | Array, temperatures_K: Sequence[float] | Array, reference_K: float,
                    rates_rad_per_s: Array, spec: Any, force_law: str = "taylor",
@@ -328,7 +323,7 @@ def evaluate_chips(model: GyroscopeModel, values: Mapping[str, Array], *, vd_V: 
                 viol[name] = np.where(ok_op, np.where(np.isfinite(value), v, np.inf), 0.0)
         if spec.min_voltage_margin_V is not None and spec.min_voltage_margin_V > 0:
             viol["voltage_margin"] = _margin_violation(wmodel, values, T[:n_op], vd[sl], va[sl],
-                                                       spec.min_voltage_margin_V, allowed, force_law)
+                                                       spec.min_voltage_margin_V, allowed, force_law, ok_op)
         for k in range(shape[2]):
             out.append(ChipChecks({s: viol[s][:, k] for s in SPEC_NAMES if s in viol},
                                   {q: v[:, k] for q, v in detail.items()}))
@@ -370,14 +365,26 @@ def _output(batch: NondimBatch, reg: Any, ok: NDArray[np.bool_], Omega: Array,
 
 
 def _margin_violation(model: GyroscopeModel, values: Mapping[str, Array], T: Array, vd: Array, va: Array,
-                      margin: float, allowed: Array, law: str) -> Array:
-    """1 where some neighbour at distance `margin` V (8 directions) is outside the allowed regions at some T."""
-    nvd, nva = _neighbour_voltages(vd, va, margin)
-    bad = (nvd <= 0) | (nva <= 0)
-    batch = _chip_batch(model, values, T, np.maximum(nvd, 1e-6), np.maximum(nva, 1e-6))
-    region = classify(batch, force_law=law).region                  # (n, nT, 8·nV)
-    ok = np.isin(region, allowed).all(axis=1) & ~bad[None, :]
-    return np.where(ok.reshape(ok.shape[0], 8, vd.size).all(axis=1), 0.0, 1.0)
+                      margin: float, allowed: Array, law: str, judged: NDArray[np.bool_]) -> Array:
+    """(chips, pairs): 1 where some neighbour at distance `margin` V (8 directions) is outside the allowed
+    regions at some T (or at a voltage <= 0), for the chips `judged` (in an allowed region at every T at the
+    pair itself); 0 elsewhere. The axis neighbours are classified first, the diagonal ones only for the chips
+    that still keep the margin, each (chip, neighbour) once: one engine call per group of four."""
+    d = margin / math.sqrt(2.0)
+    keeps = judged.copy()
+    for offsets in (((margin, 0.0), (-margin, 0.0), (0.0, margin), (0.0, -margin)), ((d, d), (d, -d), (-d, d), (-d, -d))):
+        chip, pair = np.nonzero(keeps)
+        if chip.size == 0:
+            break
+        nvd = np.concatenate([vd[pair] + o[0] for o in offsets])
+        nva = np.concatenate([va[pair] + o[1] for o in offsets])
+        rows = np.tile(chip, len(offsets))
+        batch = _chip_batch(model, {k: v[rows] for k, v in values.items()}, T, np.maximum(nvd, 1e-6),
+                            np.maximum(nva, 1e-6), paired=True)
+        region = classify(batch, force_law=law, chunk_points=min(batch.size, MAX_CHUNK_POINTS)).region
+        ok = np.isin(region, allowed).all(axis=(1, 2)) & (nvd > 0) & (nva > 0)
+        keeps[chip, pair] = ok.reshape(len(offsets), chip.size).all(axis=0)
+    return np.where(judged & ~keeps, 1.0, 0.0)
 
 
 # ---------------------------------------------------------------------------------------------------

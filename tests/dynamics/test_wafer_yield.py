@@ -205,3 +205,26 @@ def test_cli_yield_refuses_bad_input_in_one_line(argv, says, capsys):
     code = main(["yield", *argv])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 1 and len(err) == 1 and says in err[0], err
+
+
+def test_voltage_margin_is_the_eight_neighbours_and_judged_only_where_the_region_passes():
+    """The margin spec, evaluated axis neighbours first and diagonals only for the chips still passing, equals
+    the plain definition: a chip in an allowed region at (V_D, V_A) misses it iff one of its eight neighbours at
+    distance m is outside the allowed regions (the engine's regions at those eight voltages, all at once); a
+    chip already outside the allowed regions is not judged (0). Near the B/C boundary at (28, 16.4) V, with
+    m = 0.5 V, all three outcomes occur among nine chips (not judged, missed, kept)."""
+    from dynamics.batch.engine import classify_regions
+
+    theta = np.linspace(-1.0, 1.0, 9)
+    m, vd, va = 0.5, 28.0, 16.4
+    spec = Spec(min_voltage_margin_V=m)
+    ch = evaluate_chips(MODEL, {"theta_deg": theta}, vd_V=[vd], va_V=[va], temperatures_K=[300.0], reference_K=300.0,
+                        rates_rad_per_s=np.linspace(0.0, 50.0, 11), spec=spec)[0]
+    d = m / np.sqrt(2.0)
+    nvd = vd + np.array([m, -m, 0, 0, d, d, -d, -d])
+    nva = va + np.array([0, 0, m, -m, d, -d, d, -d])
+    here = classify_regions(MODEL, vd_V=vd, va_V=va, theta_deg=theta).region
+    around = classify_regions(MODEL, vd_V=nvd[None, :], va_V=nva[None, :], theta_deg=theta[:, None]).region
+    expected = np.where(np.isin(here, ["A", "B"]) & ~np.isin(around, ["A", "B"]).all(axis=1), 1.0, 0.0)
+    assert ch.violation["voltage_margin"].tolist() == expected.tolist()
+    assert not np.isin(here, ["A", "B"]).all() and 0 < expected.sum() < np.isin(here, ["A", "B"]).sum()
