@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -171,11 +171,11 @@ def _chip_batch(model: GyroscopeModel, values: Mapping[str, Array], temperatures
                         stiffness_axes=axes or None, **overrides)
 
 
-def _rows(cols: Mapping[str, Array], idx: NDArray[np.intp]) -> dict[str, Array]:
+def _rows(cols: dict[str, Array], idx: NDArray[np.intp]) -> dict[str, Array]:
     return {k: v[idx] for k, v in cols.items()}
 
 
-def _drive_on_up_sweep(cols: Mapping[str, Array], Omega: Array, a_lim: Array, law: str) -> Array:
+def _drive_on_up_sweep(cols: dict[str, Array], Omega: Array, a_lim: Array, law: str) -> Array:
     """Drive amplitude (x0) of the state an up-sweep holds at Ω, per point; NaN where none (pull-in).
 
     As :func:`dynamics.analysis.sensitivity.sensitivity`: a quasi-static sweep from Ω − :data:`SWEEP_SPAN`
@@ -196,7 +196,7 @@ def _drive_on_up_sweep(cols: Mapping[str, Array], Omega: Array, a_lim: Array, la
     return np.where(ok & (A < a_lim), A, np.nan)
 
 
-def _drive_on_adaptive_sweep(cols: Mapping[str, Array], Omega: Array, a_lim: Array, law: str) -> Array:
+def _drive_on_adaptive_sweep(cols: dict[str, Array], Omega: Array, a_lim: Array, law: str) -> Array:
     """The up-sweep of :func:`_drive_on_up_sweep` with its Ω steps sized per point so that each station moves
     the state by about :data:`ADAPTIVE_TARGET_STEP` (and always less than :data:`SWEEP_MAX_JUMP`): far from
     resonance a few long steps, near it short ones. For curves with no fold below Ω (:func:`_fold_free_below`),
@@ -241,12 +241,12 @@ def _fold_free_below(reg: Any, Omega: Array) -> NDArray[np.bool_]:
     return inside & ((topo == "A") | b | cd)
 
 
-def _restart(cols: Mapping[str, Array], Omega: Array, a_lim: Array, law: str, idx: NDArray[np.intp], A: Array,
+def _restart(cols: dict[str, Array], Omega: Array, a_lim: Array, law: str, idx: NDArray[np.intp], A: Array,
              th: Array) -> tuple[Array, Array, NDArray[np.bool_]]:
     """Newton from the small-amplitude state at Ω for the points `idx` (the others keep A, θ)."""
     A, th = A.copy(), th.copy()
     c = _rows(cols, idx)
-    A0, t0 = _linear_state(c, Omega[idx])
+    A0, t0 = _linear_state(cast(Any, c), Omega[idx])           # reads the fields by key only
     An, tn, conv, _ = steady_state_at(c, np.minimum(A0, 0.5 * a_lim[idx]), t0, Omega[idx] ** 2 - 1.0, law, None, iters=60)
     A[idx], th[idx] = An, tn
     return A, th, conv & (An < a_lim[idx])
@@ -287,9 +287,9 @@ def evaluate_chips(model: GyroscopeModel, values: Mapping[str, Array], *, vd_V: 
         ok_region = np.isin(region, allowed)                        # (n, nT, nV)
         viol: dict[str, Array] = {"region": np.where(ok_region[:, :n_op].all(axis=1), 0.0, 1.0)}
         # (region, then the output specs, judged only where every operating temperature is in an allowed region)
-        detail: dict[str, NDArray[Any]] = {"regions": np.array(["".join(r) for r in
-                                                          region[:, :n_op].transpose(0, 2, 1).reshape(-1, n_op)]
-                                                         ).reshape(n, -1)}
+        # the regions at the operating temperatures as one string per (chip, pair): the letters side by side
+        letters = np.ascontiguousarray(region[:, :n_op].transpose(0, 2, 1), dtype="<U1")
+        detail: dict[str, NDArray[Any]] = {"regions": letters.view(f"<U{n_op}")[..., 0]}
         detail["region_at_reference"] = region[:, i_ref, :]
         reasons = reg.reason[:, :n_op, :]                          # why a point is outside the averaging ('' if not)
         first = np.argmax(reasons != "", axis=1)
@@ -323,7 +323,8 @@ def evaluate_chips(model: GyroscopeModel, values: Mapping[str, Array], *, vd_V: 
                 viol[name] = np.where(ok_op, np.where(np.isfinite(value), v, np.inf), 0.0)
         if spec.min_voltage_margin_V is not None and spec.min_voltage_margin_V > 0:
             viol["voltage_margin"] = _margin_violation(wmodel, values, T[:n_op], vd[sl], va[sl],
-                                                       spec.min_voltage_margin_V, allowed, force_law, ok_op)
+                                                       spec.min_voltage_margin_V, allowed, force_law,
+                                                       np.asarray(ok_op, dtype=bool))
         for k in range(shape[2]):
             out.append(ChipChecks({s: viol[s][:, k] for s in SPEC_NAMES if s in viol},
                                   {q: v[:, k] for q, v in detail.items()}))
