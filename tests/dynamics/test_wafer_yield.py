@@ -228,3 +228,25 @@ def test_voltage_margin_is_the_eight_neighbours_and_judged_only_where_the_region
     expected = np.where(np.isin(here, ["A", "B"]) & ~np.isin(around, ["A", "B"]).all(axis=1), 1.0, 0.0)
     assert ch.violation["voltage_margin"].tolist() == expected.tolist()
     assert not np.isin(here, ["A", "B"]).all() and 0 < expected.sum() < np.isin(here, ["A", "B"]).sum()
+
+
+def test_adaptive_up_sweep_ends_on_the_even_sweeps_state_where_no_fold_lies_below():
+    """Where the region's trace has no fold below Ω, the up-sweep in adaptive Ω steps ends on the same drive
+    state as the even 50-station sweep (both Newton-converged to 1e-14: equal to 1e-12); with Ω above the folds
+    the point is not fold-free and takes the even sweep."""
+    from dynamics.analysis import wafer_yield as wy
+    from dynamics.batch.engine import classify
+    from dynamics.batch.params import nondim_batch
+
+    model = GyroscopeModel(vd_V=30.0, va_V=10.0)
+    batch = nondim_batch(model, theta_deg=np.array([-1.0, 0.0, 0.7])[:, None], temperature_K=[240.0, 300.0, 360.0])
+    reg = classify(batch)
+    ref = nondim_batch(model, theta_deg=np.array([-1.0, 0.0, 0.7])[:, None], temperature_K=300.0)
+    Omega = (ref.omega_x_rad_per_s / batch.omega_x_rad_per_s).ravel()
+    assert wy._fold_free_below(reg, Omega).all()
+    assert not wy._fold_free_below(reg, np.full(Omega.size, 1.1)).any()      # past the folds (1.01 to 1.06)
+    cols = batch.flat().fields
+    a_lim = reg.pull_in_amplitude_m.ravel() / cols["x0_m"]
+    even = wy._drive_on_up_sweep(dict(cols), Omega, a_lim, "taylor")
+    adaptive = wy._drive_on_adaptive_sweep(dict(cols), Omega, a_lim, "taylor")
+    assert np.all(np.isfinite(adaptive)) and np.allclose(adaptive, even, rtol=1e-12, atol=0)
