@@ -44,8 +44,8 @@ from scipy.stats import qmc
 
 from dynamics.errors import ParameterError
 
-__all__ = ["inverse_cdf", "CONFIDENCE", "MAX_SAMPLES", "FIRST_BLOCK", "BLOCK_SIZE", "RANKING_BINS", "ChipChecks", "YieldStats",
-           "wilson_interval", "spread_dimensions", "sample_spread", "estimate_yield", "failure_ranking",
+__all__ = ["inverse_cdf", "CONFIDENCE", "MAX_SAMPLES", "FIRST_BLOCK", "BLOCK_SIZE", "RANKING_BINS", "ChipChecks",
+           "YieldStats", "wilson_interval", "spread_dimensions", "sample_spread", "estimate_yield", "failure_ranking",
            "worst_chips"]
 
 Array = NDArray[np.float64]

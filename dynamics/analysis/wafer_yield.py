@@ -229,8 +229,8 @@ def _fold_free_below(reg: Any, Omega: Array) -> NDArray[np.bool_]:
     """Per flattened point: whether the drive curve the region was traced on (from the window's low end) has
     neither a fold nor a pull-in below Ω, with the approach sweep [Ω − :data:`SWEEP_SPAN`, Ω] inside the
     region's window. There the curve is single-valued up to Ω, and the adaptive sweep
-    (:func:`_drive_on_adaptive_sweep`) ends on the same state as the even one: topology A; B with its two folds above Ω;
-    C or D with the first fold of the curve from the low end above Ω (:mod:`dynamics.batch.engine`)."""
+    (:func:`_drive_on_adaptive_sweep`) ends on the same state as the even one: topology A; B with its two folds
+    above Ω; C or D with the first fold of the curve from the low end above Ω (:mod:`dynamics.batch.engine`)."""
     topo = reg.topology.ravel()
     up, down = reg.up_jump_Omega.ravel(), reg.down_jump_Omega.ravel()
     lo, hi = reg.window
@@ -373,7 +373,8 @@ def _margin_violation(model: GyroscopeModel, values: Mapping[str, Array], T: Arr
     that still keep the margin, each (chip, neighbour) once: one engine call per group of four."""
     d = margin / math.sqrt(2.0)
     keeps = judged.copy()
-    for offsets in (((margin, 0.0), (-margin, 0.0), (0.0, margin), (0.0, -margin)), ((d, d), (d, -d), (-d, d), (-d, -d))):
+    axes = ((margin, 0.0), (-margin, 0.0), (0.0, margin), (0.0, -margin))
+    for offsets in (axes, ((d, d), (d, -d), (-d, d), (-d, -d))):
         chip, pair = np.nonzero(keeps)
         if chip.size == 0:
             break
