@@ -129,31 +129,30 @@ def test_only_the_cli_prints_exits_or_configures_logging_and_matplotlib():
 
 _IMPORT_EACH = r"""
 import importlib, multiprocessing as mp, sys
-import numpy, scipy.integrate, scipy.optimize, scipy.linalg   # third party: loaded once, before the fork
+# Loaded once, before the fork: the third-party libraries and the two packages below dynamics (neither can
+# load dynamics.cli: the layering; and if one did, every module below would be reported).
+import numpy, scipy.integrate, scipy.optimize, scipy.linalg, scipy.interpolate, scipy.ndimage, scipy.stats
+import gyrobase.device, gyrobase.process, surrogate
 
-def probe(name, queue):
+def probe(name):
     try:
         importlib.import_module(name)
     except BaseException as err:
-        queue.put([f"import failed: {type(err).__name__}: {err}".replace(" ", "_")])
-        return
-    queue.put(sorted(m for m in sys.modules if m == "dynamics.cli" or m.startswith("dynamics.cli.")))
+        return [f"import failed: {type(err).__name__}: {err}".replace(" ", "_")]
+    return sorted(m for m in sys.modules if m == "dynamics.cli" or m.startswith("dynamics.cli."))
 
 if __name__ == "__main__":
-    ctx = mp.get_context("fork")
-    for name in sys.argv[1:]:
-        queue = ctx.Queue()
-        proc = ctx.Process(target=probe, args=(name, queue))
-        proc.start()
-        loaded = queue.get(timeout=120)
-        proc.join()
-        print(name, ",".join(loaded) or "-")
+    # maxtasksperchild=1: every module is imported in a process of its own, forked from this clean one;
+    # two at a time (the machine's two cores).
+    with mp.get_context("fork").Pool(2, maxtasksperchild=1) as pool:
+        for name, loaded in zip(sys.argv[1:], pool.imap(probe, sys.argv[1:])):
+            print(name, ",".join(loaded) or "-")
 """
 
 
 def test_no_dynamics_module_outside_the_cli_loads_the_cli():
-    """Each module imported on its own (a fresh process per module, forked after numpy and scipy are
-    loaded so that each import is cheap) loads no ``dynamics.cli*`` module."""
+    """Each module imported on its own (a fresh process per module, forked after numpy, scipy, gyrobase and
+    surrogate are loaded so that each import is cheap) loads no ``dynamics.cli*`` module."""
     names = [m for m, _ in _dynamics_modules() if m != "dynamics.__main__" and not m.startswith("dynamics.cli")]
     proc = subprocess.run([sys.executable, "-c", _IMPORT_EACH, *names], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]

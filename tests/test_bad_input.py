@@ -340,12 +340,13 @@ def test_exit_codes_seen_by_the_shell_and_a_closed_pipe():
 
 @pytest.mark.parametrize("argv", [
     ["fem", "-v", "stiffness", "--theta", "0", "--temperature", "300"],
-    ["dynamics", "transition-sets", "--theta", "0"],
+    ["dynamics", "-v", "transition-sets", "--theta", "0"],
 ])
 def test_ctrl_c_during_a_long_command_is_one_line_and_exit_130(argv):
     """SIGINT once the command is working (its first progress line is out): the shell sees 130 = 128 + SIGINT
     and one line, not a KeyboardInterrupt traceback. Both commands log progress and take seconds, so the
-    signal lands inside the solve, not in the imports."""
+    signal lands inside the solve, not in the imports. ``-v``: every progress message is a line at once (without
+    it a non-terminal stderr gets one every 10 s, and the test waited for the transition sets' first 19 s)."""
     import signal
     env = {**os.environ, "PYTHONPATH": str(REPO), "MPLBACKEND": "Agg"}
     proc = subprocess.Popen([sys.executable, "-m", *argv], cwd=REPO, env=env, stdout=subprocess.DEVNULL,
