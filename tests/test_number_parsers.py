@@ -12,6 +12,8 @@ from gyrobase.numbers import MAX_NUMBER_CHARS, NumberError, argparse_number, par
 from surrogate import InvalidInputError
 from surrogate.numbers import parse_number as service_parse_number
 
+pytestmark = pytest.mark.unit   # pure functions: the `pytest -m unit` tier
+
 ACCEPTED = ["0", "-0", "+2", "-1.5", "1.", ".5", "3e2", "1E-6", "-2.5e+3", "00012", "1e308", "-1.7976931348623157e308",
             "0e-400", "0.000e9999",                        # zero written in any way: exactly 0.0
             "2.2250738585072014e-308",                   # the smallest normal double

@@ -18,6 +18,8 @@ from dynamics.core import electrostatics as es
 from dynamics.core.model import GyroscopeModel
 from dynamics.timedomain.kernels import ForceLaw, _scalar_accelerations
 
+pytestmark = pytest.mark.unit   # pure functions: the `pytest -m unit` tier
+
 P = GyroscopeModel(theta_deg=1.0, vd_V=25.0, va_V=15.0).nondim
 X = np.linspace(-0.95, 0.95, 23)
 Y = np.linspace(0.9, -0.9, 23)

@@ -7,6 +7,8 @@ import pytest
 
 from dynamics.numerics import bisect, crossings, damped_newton
 
+pytestmark = pytest.mark.unit   # pure functions: the `pytest -m unit` tier
+
 
 def _squares(targets):
     """Rows z = (x, a): solve x² = a for the free column x (a held fixed)."""

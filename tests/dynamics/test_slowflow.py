@@ -11,6 +11,8 @@ from dynamics.averaging.slowflow import (SlowFlow, _fractional_x, amplitude_phas
 from dynamics.core import electrostatics
 from dynamics.core.electrostatics import comb_force
 
+pytestmark = pytest.mark.unit   # pure functions: the `pytest -m unit` tier
+
 def fractional_terms_as_printed(params, A1, theta1, A2, sigma):
     """F_X11, F_X12, F_Y12 in the paper's own arrangement of eq. (28) (cancels badly as A → 0): the
     oracle for the cancellation-free form the slow flow evaluates."""

@@ -12,6 +12,8 @@ from fem.elasticity import (CrystalOrientation, CubicCrystal, check_stiffness_vo
                             isotropic_stiffness_voigt_Pa, miller_direction, miller_plane, rotate_stiffness_voigt,
                             tensor_to_voigt, voigt_to_tensor)
 
+pytestmark = pytest.mark.unit   # pure functions: the `pytest -m unit` tier
+
 SI = CubicCrystal.silicon()
 
 

@@ -11,6 +11,8 @@ import pytest
 import gyrobase.device as gd
 from gyrobase.device import RULES, DeviceError, load_device
 
+pytestmark = pytest.mark.unit   # pure functions: the `pytest -m unit` tier
+
 SOI50 = (gd.shipped_devices_dir() / "soi50.toml").read_text()
 HEAD = 'schema = "gyrobeam/device"\nschema_version = 1\n'
 SPRINGS = {"flexure": {"supports": "springs", "series_spring_N_per_m": 400.0, "axial_support_N_per_m": 3e5,

@@ -11,6 +11,8 @@ from gyrobase.device import device_from_dict, load_device
 from gyrobase.errors import DeviceError
 from gyrobase.process import Distribution, Operating, Spec
 
+pytestmark = pytest.mark.unit   # pure functions: the `pytest -m unit` tier
+
 BASE = load_device("zhang2022")          # [process] theta_deg -2 … 2 deg, temperature_K 240 … 360 K
 
 GOOD = {
