@@ -71,13 +71,15 @@ def test_duffing_closed_form_with_electrostatics_off():
 def test_duffing_jump_and_hysteresis_at_closed_form_folds():
     # Harmonic-balance folds for F = 0.004: 1.01202 (lower) and 1.01831 (upper). The up sweep must
     # leave the upper branch in the station interval containing the upper fold, the down sweep the
-    # lower branch in the interval containing the lower fold.
+    # lower branch in the interval containing the lower fold. Stations 1e-3 apart over 1.000 … 1.030: both ends
+    # outside the fold interval by more than 0.01 (the single branch there), so each sweep starts on the branch
+    # it would carry from further out (0.99 … 1.06 gave the same jumps at 2.3x the stations).
     p = TABLE1.nondim
     F = 0.004
-    omega = np.linspace(0.99, 1.06, 71)
+    omega = np.linspace(1.0, 1.03, 31)
     up = frequency_sweep(p, omega, direction="up", force_law="harmonic", harmonic_force=F)
     down = frequency_sweep(p, omega, direction="down", force_law="harmonic", harmonic_force=F)
-    fine = np.linspace(0.99, 1.06, 70001)
+    fine = np.linspace(1.0, 1.03, 30001)
     multi = fine[np.isfinite(duffing_amplitude(fine, F, p.gamma, p.xi)[:, 1])]
     i = int(np.argmin(np.diff(up.A_d)))
     j = int(np.argmax(np.diff(down.A_d)))
