@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 
 import numpy as np
@@ -16,6 +17,7 @@ from dynamics.numerics import bisect
 FIG14_POINTS = [(10.0, 10.0), (30.0, 10.0), (30.0, 30.0), (40.0, 40.0)]
 
 
+@functools.lru_cache(maxsize=None)   # (30, 30) and (40, 40) V are classified by two tests: once in the module
 def _region(vd, va, theta=0.0, factor=PAPER_FORCE_FACTOR):
     m = GyroscopeModel(GyroscopeParameters(force_factor=factor), theta_deg=theta, vd_V=vd, va_V=va)
     return classify_region(m)

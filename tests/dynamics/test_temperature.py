@@ -10,6 +10,7 @@ tests below pin both and show that the 240 K change follows the forcing scale.
 
 from __future__ import annotations
 
+import functools
 import json
 
 import numpy as np
@@ -29,6 +30,7 @@ def table1():
     return temperature_stability(GyroscopeModel(theta_deg=0.0, vd_V=30.0, va_V=10.0))
 
 
+@functools.lru_cache(maxsize=None)   # factor 1 at 10 V is used by two tests
 def _changes(factor: float, va_V: float = 10.0) -> tuple[float, float]:
     r = temperature_stability(GyroscopeModel(GyroscopeParameters(force_factor=factor), vd_V=30.0, va_V=va_V), T3)
     return r.change_at_240K, r.change_at_360K
