@@ -21,8 +21,8 @@ def published_Gamma(theta, T):
 
 
 @pytest.mark.slow  # the coarse-mesh calibration is checked in the fast suite (tests/fem/test_calibration_match.py)
-def test_calibration_targets_default_mesh():
-    r = fem.solve_flexure_system(0.0, 300.0)
+def test_calibration_targets_default_mesh(paper_flexure):
+    r = paper_flexure(0.0, 300.0)
     assert r.K_N_per_m == pytest.approx(340.71, rel=0.01)
     assert r.Gamma_N_per_m3 == pytest.approx(8.7128e10, rel=0.02)
     i20 = int(np.argmin(np.abs(r.displacement_m - 20e-6)))
@@ -39,11 +39,11 @@ def test_calibration_record_has_inputs_method_and_residuals():
 
 @pytest.mark.parametrize("theta", [pytest.param(-2.0, marks=pytest.mark.slow), pytest.param(-1.0, marks=pytest.mark.slow),
                                    pytest.param(1.0, marks=pytest.mark.slow), 2.0])
-def test_predictions_against_published_polynomial(theta):
+def test_predictions_against_published_polynomial(theta, paper_flexure):
     """Explicit solve at 240 K; 360 K follows by the E(T) identity (tested in test_temperature.py,
     explicit 360 K solves are in the slow test below). Tolerances: K 3 %, Γ 5 %. The fast suite checks the
     extreme angle +2° (where the prediction error is largest); −2° and ±1° run with the slow tests."""
-    r = fem.solve_flexure_system(theta, 240.0)
+    r = paper_flexure(theta, 240.0)
     assert r.K_N_per_m == pytest.approx(published_K(theta, 240.0), rel=0.03)
     assert r.Gamma_N_per_m3 == pytest.approx(published_Gamma(theta, 240.0), rel=0.05)
     s = fem.youngs_modulus_Pa(PAPER, 360.0) / fem.youngs_modulus_Pa(PAPER, 240.0)
@@ -54,7 +54,7 @@ def test_predictions_against_published_polynomial(theta):
 @pytest.mark.slow
 @pytest.mark.parametrize("theta", [-2.0, -1.0, 1.0, 2.0])
 @pytest.mark.parametrize("T", [240.0, 360.0])
-def test_predictions_explicit_grid(theta, T):
-    r = fem.solve_flexure_system(theta, T)
+def test_predictions_explicit_grid(theta, T, paper_flexure):
+    r = paper_flexure(theta, T)
     assert r.K_N_per_m == pytest.approx(published_K(theta, T), rel=0.03)
     assert r.Gamma_N_per_m3 == pytest.approx(published_Gamma(theta, T), rel=0.05)

@@ -9,9 +9,9 @@ import fem
 @pytest.mark.slow
 @pytest.mark.timeout(1800)
 @pytest.mark.parametrize("theta", [0.0, 2.0])
-def test_default_mesh_is_converged_to_half_a_percent(theta):
+def test_default_mesh_is_converged_to_half_a_percent(theta, paper_flexure):
     springs = fem.support_springs(fem.load_device("zhang2022"), "default")  # the same springs on both meshes
-    default = fem.solve_flexure_system(theta, 300.0, mesh="default")
+    default = paper_flexure(theta, 300.0)                                   # mesh="default"
     fine = fem.solve_flexure_system(theta, 300.0, mesh="fine", calibration=springs)
     assert fine.K_N_per_m == pytest.approx(default.K_N_per_m, rel=0.005)
     assert fine.Gamma_N_per_m3 == pytest.approx(default.Gamma_N_per_m3, rel=0.005)
