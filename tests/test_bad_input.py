@@ -349,8 +349,11 @@ def test_ctrl_c_during_a_long_command_is_one_line_and_exit_130(argv):
     it a non-terminal stderr gets one every 10 s, and the test waited for the transition sets' first 19 s)."""
     import signal
     env = {**os.environ, "PYTHONPATH": str(REPO), "MPLBACKEND": "Agg"}
+    # Ctrl-C as in an interactive shell: SIGINT at its default in the child even when pytest itself was started
+    # with SIGINT ignored (`cmd &` in a script), where Python would never raise KeyboardInterrupt.
     proc = subprocess.Popen([sys.executable, "-m", *argv], cwd=REPO, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         first = proc.stderr.readline()             # the first progress line: the work has started
         assert first, "the command ended before logging progress"
