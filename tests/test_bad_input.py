@@ -340,16 +340,20 @@ def test_exit_codes_seen_by_the_shell_and_a_closed_pipe():
 
 @pytest.mark.parametrize("argv", [
     ["fem", "-v", "stiffness", "--theta", "0", "--temperature", "300"],
-    ["dynamics", "transition-sets", "--theta", "0", "--method", "newton"],   # the engine's default takes ~1 s
+    ["dynamics", "-v", "transition-sets", "--theta", "0", "--method", "newton"],   # the engine's default takes ~1 s
 ])
 def test_ctrl_c_during_a_long_command_is_one_line_and_exit_130(argv):
     """SIGINT once the command is working (its first progress line is out): the shell sees 130 = 128 + SIGINT
     and one line, not a KeyboardInterrupt traceback. Both commands log progress and take seconds, so the
-    signal lands inside the solve, not in the imports."""
+    signal lands inside the solve, not in the imports. ``-v``: every progress message is a line at once (without
+    it a non-terminal stderr gets one every 10 s, and the test waited for the transition sets' first 19 s)."""
     import signal
     env = {**os.environ, "PYTHONPATH": str(REPO), "MPLBACKEND": "Agg"}
+    # Ctrl-C as in an interactive shell: SIGINT at its default in the child even when pytest itself was started
+    # with SIGINT ignored (`cmd &` in a script), where Python would never raise KeyboardInterrupt.
     proc = subprocess.Popen([sys.executable, "-m", *argv], cwd=REPO, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         first = proc.stderr.readline()             # the first progress line: the work has started
         assert first, "the command ended before logging progress"
