@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from dynamics.analysis.population import (CONFIDENCE, MAX_SAMPLES, ChipChecks, YieldStats, estimate_yield,
                                           failure_ranking, sample_spread, spread_dimensions, wilson_interval,
                                           worst_chips)
+from dynamics.analysis.sensitivity import DEFAULT_RATES_RAD_PER_S
 from dynamics.averaging.sense import sense_amplitudes
 from dynamics.batch.engine import MAX_CHUNK_POINTS, _linear_state, classify
 from dynamics.batch.params import NondimBatch, nondim_batch
@@ -42,7 +43,8 @@ from dynamics.batch.trace import steady_state_at
 from dynamics.core.model import GyroscopeModel
 from dynamics.errors import ParameterError
 
-__all__ = ["YieldResult", "YieldMap", "yield_estimate", "yield_map", "evaluate_chips", "SPEC_NAMES",
+__all__ = ["YieldResult", "YieldMap", "yield_estimate", "yield_map", "evaluate_chips", "sensitivity_over_temperature",
+           "SPEC_NAMES",
            "MAX_MAP_POINTS", "POINTS_PER_BLOCK"]
 
 Array = NDArray[np.float64]
@@ -329,6 +331,32 @@ def evaluate_chips(model: GyroscopeModel, values: Mapping[str, Array], *, vd_V: 
             out.append(ChipChecks({s: viol[s][:, k] for s in SPEC_NAMES if s in viol},
                                   {q: v[:, k] for q, v in detail.items()}))
     return out
+
+
+def sensitivity_over_temperature(model: GyroscopeModel, values: Mapping[str, Array], *,
+                                 vd_V: Sequence[float] | Array, va_V: Sequence[float] | Array,
+                                 temperatures_K: Sequence[float] | Array, reference_K: float = 300.0,
+                                 rates_rad_per_s: Array = DEFAULT_RATES_RAD_PER_S,
+                                 force_law: str = "taylor") -> dict[str, Array]:
+    """S [m/(rad/s)], δ_NL and the sense amplitude at the largest rate ``A_s_m`` [m] of chips `values` at
+    each temperature and voltage pair (vd_V[k], va_V[k]), arrays of shape (chips, temperatures, pairs):
+    :func:`dynamics.analysis.temperature.temperature_stability` for every chip and pair at once (each chip
+    driven at its own drive frequency at `reference_K`), plus ``region``. NaN where the averaging does not
+    hold or the up-sweep pulls in."""
+    vd = np.asarray(vd_V, dtype=float).ravel()
+    va = np.asarray(va_V, dtype=float).ravel()
+    n = next(iter(values.values())).shape[0] if values else 1
+    T = np.asarray(temperatures_K, dtype=float).ravel()
+    rates = np.asarray(rates_rad_per_s, dtype=float)
+    full_scale = float(rates[-1])
+    wmodel = model.with_operating_point(omega_z_rad_per_s=full_scale)
+    ref = _chip_batch(wmodel, values, np.asarray([float(reference_K)]), vd[:1], np.maximum(va[:1], 1e-300))
+    batch = _chip_batch(wmodel, values, T, vd, va)
+    reg = classify(batch, force_law=force_law, chunk_points=min(batch.size, MAX_CHUNK_POINTS))
+    Omega = (ref.omega_x_rad_per_s.reshape(n, 1, 1) / batch.omega_x_rad_per_s).ravel()
+    S, dnl, As = _output(batch, reg, reg.valid.ravel(), Omega, rates, full_scale, force_law)
+    return {"S_m_per_rad_s": S.reshape(batch.shape), "nonlinearity": dnl.reshape(batch.shape),
+            "A_s_m": As.reshape(batch.shape), "region": reg.region}
 
 
 def _output(batch: NondimBatch, reg: Any, ok: NDArray[np.bool_], Omega: Array,

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from dynamics.analysis.design_window import classify_chip
 from dynamics.analysis.sensitivity import sensitivity
 from dynamics.analysis.temperature import temperature_stability
+from dynamics.analysis.wafer_yield import sensitivity_over_temperature
 from dynamics.batch.engine import classify_regions
 from dynamics.core.electrostatics import taylor_relative_error
 from dynamics.core.model import GyroscopeModel
@@ -190,26 +191,24 @@ def _fig18_values(st: Study) -> Fig18Peaks:
 
 
 def _performance_grid(st: Study) -> PerformanceGrid:
-    """S, δ_NL, κ and S(T) over V_E × θ (Figs. 20, 21, 23, 24)."""
+    """S, δ_NL, κ and S(T) over V_E × θ (Figs. 20, 21, 23, 24): every (V_E, θ, T) at once on the batched
+    engine (:func:`dynamics.analysis.wafer_yield.sensitivity_over_temperature`, equal to
+    ``temperature_stability`` point by point; the θ values are its chips, V_D = V_A = V_E its pairs)."""
     ves = [5.0, 10.0, 15.0, 20.0, 25.0] if st.fast else [5.0, 7.5, 10.0, 12.5, 15.0, 17.5, 20.0, 22.5, 25.0]
     ths = list(THETAS_DEG) if st.fast else [-2.0, -1.5, -1.0, -0.5, 0.0, 0.5, 1.0, 1.5, 2.0]
     temps = [240.0, 270.0, 300.0, 330.0, 360.0] if st.fast else list(np.arange(240.0, 361.0, 10.0))
-    S, D, K, curves = [], [], [], {}
-    for k, ve in enumerate(ves):
-        rowS, rowD, rowK = [], [], []
-        for j, th in enumerate(ths):
-            log.info("report: V_E x theta grid, V_E = %g V, theta = %g deg (%d/%d, %d temperatures each)", ve, th,
-                     k * len(ths) + j + 1, len(ves) * len(ths), len(temps))
-            r = temperature_stability(st.model(vd_V=ve, va_V=ve, theta_deg=th), temps)
-            i300 = int(np.nonzero(r.temperature_K == 300.0)[0][0])
-            rowS.append(float(r.S_m_per_rad_s[i300]))
-            rowD.append(float(r.nonlinearity[i300]))
-            rowK.append(float(r.kappa) if r.kappa is not None else float("nan"))
-            curves[pair_key(ve, th)] = (r.S_m_per_rad_s / r.S_m_per_rad_s[i300] - 1).tolist()
-        S.append(rowS)
-        D.append(rowD)
-        K.append(rowK)
-    return PerformanceGrid(VEThetaGrid(VE=ves, theta=ths, T=temps, S=S, dnl=D, kappa=K, S_T_change=curves))
+    log.info("report: V_E x theta grid, %d x %d points at %d temperatures", len(ves), len(ths), len(temps))
+    out = sensitivity_over_temperature(st.model(), {"theta_deg": np.asarray(ths)}, vd_V=ves, va_V=ves,
+                                       temperatures_K=temps, reference_K=300.0)
+    i300 = temps.index(300.0)
+    S = out["S_m_per_rad_s"]                                    # (θ, T, V_E)
+    rel = S / S[:, i300:i300 + 1, :] - 1.0
+    with np.errstate(invalid="ignore"):
+        kappa = np.where(np.all(np.isfinite(S), axis=1), np.max(np.abs(rel), axis=1), np.nan)
+    curves = {pair_key(ve, th): rel[j, :, k].tolist() for k, ve in enumerate(ves) for j, th in enumerate(ths)}
+    return PerformanceGrid(VEThetaGrid(VE=ves, theta=ths, T=temps, S=S[:, i300, :].T.tolist(),
+                                       dnl=out["nonlinearity"][:, i300, :].T.tolist(), kappa=kappa.T.tolist(),
+                                       S_T_change=curves))
 
 
 def _temperature_values(st: Study) -> TemperatureChecks:
