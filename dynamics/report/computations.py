@@ -216,21 +216,23 @@ def _temperature_values(st: Study) -> TemperatureChecks:
     r = temperature_stability(st.model(), temps, peak=True)
     # How the Table-1 changes depend on the forcing scale (docs/theory/readings.rst, 'Forcing scale') and on
     # ξ = 1/(2Q): the evidence for claim 24's note, at the study's surrogate.
-    by_factor = {}
     # 1 = literal N; 1.5 and 2.05 bound the factors that reproduce Figs. 11b/14 (dynamics.averaging.regions),
-    # 1.7 and 2.9 those that reproduce the curve topology alone.
-    for factor in sorted({1.0, 1.5, 1.7, 2.0, 2.05, 2.9, float(st.params.force_factor)}):
-        params = dataclasses.replace(st.params, force_factor=factor)
-        rf = temperature_stability(GyroscopeModel(params, st.stiffness, **TABLE1_OPERATING_POINT),
-                                   (240.0, 300.0, 360.0))
-        by_factor[f"{factor:g}"] = [rf.change_at_240K, rf.change_at_360K]
-    half = dataclasses.replace(st.params, quality_factor=2.0 * st.params.quality_factor)
-    rh = temperature_stability(GyroscopeModel(half, st.stiffness, **TABLE1_OPERATING_POINT),
-                               (240.0, 300.0, 360.0))
+    # 1.7 and 2.9 those that reproduce the curve topology alone. All of them, and the base with 2Q, in one
+    # batched call: each is a "chip" of its own force factor and quality factor.
+    factors = sorted({1.0, 1.5, 1.7, 2.0, 2.05, 2.9, float(st.params.force_factor)})
+    q = float(st.params.quality_factor)
+    chips = {"force_factor": np.array(factors + [float(st.params.force_factor)]),
+             "quality_factor": np.array([q] * len(factors) + [2.0 * q])}
+    T3 = [240.0, 300.0, 360.0]
+    out = sensitivity_over_temperature(GyroscopeModel(st.params, st.stiffness, **TABLE1_OPERATING_POINT), chips,
+                                       vd_V=[TABLE1_OPERATING_POINT["vd_V"]], va_V=[TABLE1_OPERATING_POINT["va_V"]],
+                                       temperatures_K=T3, reference_K=300.0)
+    change = out["A_s_m"][:, :, 0] / out["A_s_m"][:, 1:2, 0] - 1.0          # (chip, T)
+    by_factor = {f"{f:g}": [float(change[i, 0]), float(change[i, 2])] for i, f in enumerate(factors)}
     return TemperatureChecks(temperature_table1=r.to_dict(), change_240K=r.change_at_240K,
                              change_360K=r.change_at_360K, kappa_table1=r.kappa,
                              peak_frequency_variation=r.peak_frequency_variation, change_by_force_factor=by_factor,
-                             change_xi_half_over_Q=[rh.change_at_240K, rh.change_at_360K])
+                             change_xi_half_over_Q=[float(change[-1, 0]), float(change[-1, 2])])
 
 
 def _fig19_values(st: Study) -> Fig19Fit:
