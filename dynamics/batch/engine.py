@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dynamics.averaging.validity import EPSILON_MAX, HARDENING_MAX, OMEGA_WINDOW, REGION_WINDOW
-from dynamics.batch.coefficients import exact_series_order
+from dynamics.batch.coefficients import _moment_weights, exact_series_order
 from dynamics.batch.params import NondimBatch, nondim_batch
 from dynamics.averaging.quasistatic import JUMP_OFFSET
 from dynamics.batch.trace import OMEGA_MAX, jump_pulls_in, steady_state_at, walk
@@ -38,7 +38,7 @@ from dynamics.core.model import GyroscopeModel, NondimParams
 from dynamics.errors import ParameterError
 
 __all__ = ["RegionBatch", "classify", "classify_regions", "pull_in_amplitudes", "validity", "OUTSIDE",
-           "CHUNK_POINTS", "MAX_CHUNK_POINTS"]
+           "CHUNK_POINTS", "MAX_CHUNK_POINTS", "KERNELS"]
 
 Array = NDArray[np.float64]
 
@@ -48,6 +48,8 @@ OUTSIDE = "-"
 #: its length, about 0.2 GB at 10⁵ points.
 CHUNK_POINTS = 20_000
 MAX_CHUNK_POINTS = 100_000
+#: The classification kernels: compiled per point (numba), or the vectorised numpy reference.
+KERNELS = ("numba", "numpy")
 
 
 @dataclass(frozen=True)
@@ -108,11 +110,23 @@ def _gradient(X: Array, p: _Cols) -> Array:
     return X + p["gamma"] * X**3 - comb_force(X, 1.0, 0.0, cast(NondimParams, p), force_law="exact")[0]
 
 
-def pull_in_amplitudes(batch: NondimBatch) -> Array:
-    """X_p of every point (flattened), NaN where X = 0 is unstable or no barrier exists in (0, 1)."""
+def pull_in_amplitudes(batch: NondimBatch, kernel: str = "numpy") -> Array:
+    """X_p of every point (flattened), NaN where X = 0 is unstable or no barrier exists in (0, 1): the
+    first point of a grid dense near X = 1 where dV_C/dX ≤ 0, bisected to round-off; vectorised, or by
+    the compiled kernel (``kernel="numba"``, the same steps per point)."""
+    q = _cols(batch)
+    with np.errstate(all="ignore"):
+        stiff0 = 1.0 - comb_force(0.0, 1.0, 0.0, cast(NondimParams, q), force_law="exact", order=1)[1]
+    if kernel == "numba":
+        from dynamics.batch.kernel import pull_in_amplitudes as compiled
+
+        out = np.empty(batch.size)
+        with np.errstate(all="ignore"):
+            compiled(*(np.ascontiguousarray(q[k], dtype=float) for k in ("c1", "c5", "c6", "c7", "E", "gamma")),
+                     _XP_GRID, out)
+        return np.where(stiff0 > 0, out, np.nan)
     p = _cols(batch, 1)
     with np.errstate(all="ignore"):
-        stiff0 = 1.0 - comb_force(0.0, 1.0, 0.0, cast(NondimParams, _cols(batch)), force_law="exact", order=1)[1]
         g = _gradient(_XP_GRID[None, :], p)
     neg = ~(g > 0)
     has = neg.any(axis=1) & (stiff0 > 0)
@@ -120,7 +134,6 @@ def pull_in_amplitudes(batch: NondimBatch) -> Array:
     has &= k > 0
     lo = _XP_GRID[np.maximum(k - 1, 0)]
     hi = _XP_GRID[k]
-    q = _cols(batch)
     for _ in range(60):                               # bisection to the grid's 1e-15 (brentq's xtol)
         mid = 0.5 * (lo + hi)
         with np.errstate(all="ignore"):
@@ -132,8 +145,10 @@ def pull_in_amplitudes(batch: NondimBatch) -> Array:
 _WELL_PROBE = np.array([0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.98, 0.99])
 
 
-def validity(batch: NondimBatch, window: tuple[float, float]) -> tuple[NDArray[np.bool_], NDArray[np.str_], Array]:
-    """(valid, reason, X_p) per flattened point: the tests of :func:`dynamics.averaging.validity.check_averaging`."""
+def validity(batch: NondimBatch, window: tuple[float, float],
+             kernel: str = "numpy") -> tuple[NDArray[np.bool_], NDArray[np.str_], Array]:
+    """(valid, reason, X_p) per flattened point: the tests of :func:`dynamics.averaging.validity.check_averaging`
+    (X_p by :func:`pull_in_amplitudes` with `kernel`)."""
     n = batch.size
     q = _cols(batch)
     reason = np.full(n, "", dtype=object)
@@ -141,7 +156,7 @@ def validity(batch: NondimBatch, window: tuple[float, float]) -> tuple[NDArray[n
     if not (w_lo <= window[0] < window[1] <= w_hi):
         raise ParameterError(f"window must satisfy {w_lo:.4f} <= lo < hi <= {w_hi:.4f} (the averaging's Omega "
                              f"window); got {window!r}.")
-    x_p = pull_in_amplitudes(batch)
+    x_p = pull_in_amplitudes(batch, kernel)
     reason[np.isnan(x_p)] = "no static pull-in barrier at the DC bias (beyond static pull-in)"
     # peak of the AC drive (cos phi = 1): a rising zero of X + gamma X^3 - F_EX(X, 1) on (0, 1)
     with np.errstate(all="ignore"):
@@ -180,10 +195,10 @@ def _linear_state(q: _Cols, Omega: Array) -> tuple[Array, Array]:
     return np.abs(Z), np.angle(Z)
 
 
-def _classify_chunk(batch: NondimBatch, window: tuple[float, float], law: str) -> dict[str, Array]:
+def _classify_chunk(batch: NondimBatch, window: tuple[float, float], law: str, kernel: str) -> dict[str, Array]:
     n = batch.size
     q = _cols(batch)
-    valid, reason, x_p = validity(batch, window)
+    valid, reason, x_p = validity(batch, window, kernel)
     out = {"region": np.full(n, OUTSIDE, dtype="<U1"), "up": np.full(n, np.nan), "down": np.full(n, np.nan),
            "max_A": np.full(n, np.nan), "x_p": x_p, "valid": valid, "reason": reason,
            "n_folds": np.zeros(n, dtype=np.int64), "topology": np.full(n, OUTSIDE, dtype="<U1"),
@@ -197,16 +212,49 @@ def _classify_chunk(batch: NondimBatch, window: tuple[float, float], law: str) -
     if law == "exact":
         order = exact_series_order(c["c5"], c["c6"], float(np.max(a_lim)))
         series = taylor_coefficients(c["c5"], c["c6"], order)
+    if kernel == "numba":
+        res = _compiled_chunk(c, a_lim, window, c["b"] if series is None else series)
+    else:
+        res = _reference_chunk(c, a_lim, window, law, series)
+    out["topology"][idx] = np.array(list("ABCD"))[res["topo"]]
+    out["pulled_in_up"][idx], out["pulled_in_down"][idx] = res["pulled_up"], res["pulled_down"]
+    n_pull = res["pulled_up"].astype(int) + res["pulled_down"].astype(int)
+    out["region"][idx] = np.where(res["topo"] == 0, "A", np.array(list("BCD"))[n_pull])
+    out["up"][idx], out["down"][idx] = res["up"], res["down"]
+    out["max_A"][idx] = res["max_A"]
+    out["n_folds"][idx] = res["n_folds"]
+    return out
+
+
+def _compiled_chunk(c: _Cols, a_lim: Array, window: tuple[float, float], series: Array) -> dict[str, Array]:
+    """The classification of the valid points by the compiled kernel (:mod:`dynamics.batch.kernel`)."""
+    from dynamics.batch.kernel import classify_points
+
+    m = a_lim.size
+    order = series.shape[-1] - 1
+    w_e0, w_e2, w_o1, w_o3 = _moment_weights(order)
+    be, bo = series[:, 0::2], series[:, 1::2]
+    par = np.ascontiguousarray(np.stack([c["c1"], c["c4"], c["c7"], c["E"], c["beta"], c["gamma"], c["xi"],
+                                         c["b"][:, 0], c["b"][:, 1]], axis=1), dtype=float)
+    res = {"topo": np.empty(m, dtype=np.int64), "up": np.empty(m), "down": np.empty(m), "max_A": np.empty(m),
+           "n_folds": np.empty(m, dtype=np.int64), "pulled_up": np.empty(m, dtype=bool),
+           "pulled_down": np.empty(m, dtype=bool)}
+    classify_points(par, np.ascontiguousarray(be * w_e0), np.ascontiguousarray(be * w_e2),
+                    np.ascontiguousarray(bo * w_o1), np.ascontiguousarray(bo * w_o3),
+                    np.ascontiguousarray(a_lim, dtype=float), float(window[0]), float(window[1]), res["topo"],
+                    res["up"], res["down"], res["max_A"], res["n_folds"], res["pulled_up"], res["pulled_down"])
+    return res
+
+
+def _reference_chunk(c: _Cols, a_lim: Array, window: tuple[float, float], law: str,
+                     series: Array | None) -> dict[str, Array]:
+    """The classification of the valid points by the vectorised numpy reference (:mod:`dynamics.batch.trace`)."""
     lo, hi = window
-    s_lo, s_hi = np.full(idx.size, lo**2 - 1.0), np.full(idx.size, hi**2 - 1.0)
-
-    def start(Om: float) -> tuple[Array, Array]:
-        A0, t0 = _linear_state(c, np.full(idx.size, Om))
-        return steady_state_at(c, np.minimum(A0, 0.5 * a_lim), t0, np.full(idx.size, Om**2 - 1.0), law, series)[:2]
-
-    A0, t0 = start(lo)
+    m = a_lim.size
+    s_lo, s_hi = np.full(m, lo**2 - 1.0), np.full(m, hi**2 - 1.0)
+    A0, t0 = _linear_state(c, np.full(m, lo))
+    A0, t0 = steady_state_at(c, np.minimum(A0, 0.5 * a_lim), t0, np.full(m, lo**2 - 1.0), law, series)[:2]
     left = walk(c, A0, t0, True, s_lo - 1e-12, s_hi, a_lim, law, series)
-    m = idx.size
     topo = np.full(m, "D", dtype="<U1")
     fold = {"up": np.full((3, m), np.nan), "down": np.full((3, m), np.nan)}   # (A, θ, Ω) of each sweep's fold
     one = left.end == OMEGA_MAX
@@ -242,30 +290,22 @@ def _classify_chunk(batch: NondimBatch, window: tuple[float, float], law: str) -
             Om_j = fold[key][2, jump] * (1.0 + sign * JUMP_OFFSET)
             pulled[key][jump] = jump_pulls_in(cj, fold[key][0, jump], fold[key][1, jump], Om_j**2 - 1.0, a_lim[jump],
                                               law, None if series is None else series[jump])
-    n_pull = pulled["up"].astype(int) + pulled["down"].astype(int)
-    region = np.where(topo == "A", "A", np.array(list("BCD"))[n_pull])
-    up, down = fold["up"][2], fold["down"][2]
-    out["topology"][idx] = topo
-    out["pulled_in_up"][idx], out["pulled_in_down"][idx] = pulled["up"], pulled["down"]
-    out["region"][idx] = region
-    out["up"][idx], out["down"][idx] = up, down
-    out["max_A"][idx] = max_A
-    out["n_folds"][idx] = left.n_folds
-    return out
+    return {"topo": np.searchsorted(np.array(list("ABCD")), topo), "up": fold["up"][2], "down": fold["down"][2],
+            "max_A": max_A, "n_folds": left.n_folds, "pulled_up": pulled["up"], "pulled_down": pulled["down"]}
 
 
-def _classify_fields(fields: dict[str, Array], window: tuple[float, float], law: str) -> dict[str, Array]:
+def _classify_fields(fields: dict[str, Array], window: tuple[float, float], law: str, kernel: str) -> dict[str, Array]:
     """One chunk given as plain arrays (what a Dask worker receives)."""
-    return _classify_chunk(NondimBatch(**fields), window, law)
+    return _classify_chunk(NondimBatch(**fields), window, law, kernel)
 
 
-def _run_chunks(batch: NondimBatch, window: tuple[float, float], law: str, chunk_points: int,
+def _run_chunks(batch: NondimBatch, window: tuple[float, float], law: str, kernel: str, chunk_points: int,
                 scheduler: Any) -> list[tuple[slice, dict[str, Array]]]:
     """(slice, result) per chunk: in this process, or on a Dask cluster (`scheduler`: a
     ``distributed.Client`` or a scheduler address such as ``"tcp://host:8786"``)."""
     pieces = list(batch.chunks(chunk_points))
     if scheduler is None:
-        return [(sl, _classify_chunk(chunk, window, law)) for sl, chunk in pieces]
+        return [(sl, _classify_chunk(chunk, window, law, kernel)) for sl, chunk in pieces]
     try:
         from distributed import Client
     except ImportError:                                   # pragma: no cover - the cluster extra is missing
@@ -273,7 +313,7 @@ def _run_chunks(batch: NondimBatch, window: tuple[float, float], law: str, chunk
     client = scheduler if isinstance(scheduler, Client) else Client(str(scheduler))
     try:
         futures = client.map(_classify_fields, [dict(chunk.fields) for _, chunk in pieces], window=window,
-                             law=law, pure=False)
+                             law=law, kernel=kernel, pure=False)
         return list(zip([sl for sl, _ in pieces], client.gather(futures)))
     finally:
         if client is not scheduler:
@@ -281,7 +321,7 @@ def _run_chunks(batch: NondimBatch, window: tuple[float, float], law: str, chunk
 
 
 def classify(batch: NondimBatch, *, force_law: str = "taylor", window: tuple[float, float] | None = None,
-             chunk_points: int = CHUNK_POINTS, scheduler: Any = None) -> RegionBatch:
+             chunk_points: int = CHUNK_POINTS, scheduler: Any = None, kernel: str = "numba") -> RegionBatch:
     """Region A–D of every point of `batch` (see the module docstring), in chunks of `chunk_points`.
 
     Parameters
@@ -296,8 +336,13 @@ def classify(batch: NondimBatch, *, force_law: str = "taylor", window: tuple[flo
     scheduler : distributed.Client or str, optional
         Run the chunks on a Dask cluster (a client, or a scheduler address ``tcp://host:port``); the
         same kernel, results identical to the local run. Use chunks of 10⁴–10⁵ points there.
+    kernel : {"numba", "numpy"}
+        The compiled per-point kernel (:mod:`dynamics.batch.kernel`, the default) or the vectorised
+        numpy reference it is tested against (same algorithm, about ten times slower).
     """
     check_force_law(force_law)
+    if kernel not in KERNELS:
+        raise ParameterError(f"kernel must be one of {KERNELS}; got {kernel!r}.")
     win = REGION_WINDOW if window is None else (float(window[0]), float(window[1]))
     if not isinstance(batch, NondimBatch):
         raise ParameterError(f"batch must be a NondimBatch (see nondim_batch); got {type(batch).__name__}.")
@@ -312,7 +357,7 @@ def classify(batch: NondimBatch, *, force_law: str = "taylor", window: tuple[flo
              "x_p": np.empty(n), "valid": np.empty(n, dtype=bool), "reason": np.empty(n, dtype=object),
              "n_folds": np.empty(n, dtype=np.int64), "topology": np.empty(n, dtype="<U1"),
              "pulled_in_up": np.empty(n, dtype=bool), "pulled_in_down": np.empty(n, dtype=bool)}
-    for sl, res in _run_chunks(batch, win, force_law, chunk_points, scheduler):
+    for sl, res in _run_chunks(batch, win, force_law, kernel, chunk_points, scheduler):
         for k, v in res.items():
             parts[k][sl] = v
     x0 = batch.flat().fields["x0_m"]
@@ -328,12 +373,12 @@ def classify(batch: NondimBatch, *, force_law: str = "taylor", window: tuple[flo
 
 def classify_regions(model: GyroscopeModel, *, vd_V: ArrayLike, va_V: ArrayLike, theta_deg: ArrayLike | None = None,
                      temperature_K: ArrayLike | None = None, force_law: str = "taylor",
-                     window: tuple[float, float] | None = None, scheduler: Any = None,
+                     window: tuple[float, float] | None = None, scheduler: Any = None, kernel: str = "numba",
                      **batch_options: Any) -> RegionBatch:
     """:func:`classify` of :func:`nondim_batch` ``(model, vd_V=…, va_V=…, theta_deg=…, temperature_K=…,
     **batch_options)``; the arrays broadcast to the result's shape."""
     batch = nondim_batch(model, vd_V=vd_V, va_V=va_V, theta_deg=theta_deg, temperature_K=temperature_K,
                          **batch_options)
-    return classify(batch, force_law=force_law, window=window, scheduler=scheduler)
+    return classify(batch, force_law=force_law, window=window, scheduler=scheduler, kernel=kernel)
 
 

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from dynamics.batch.coefficients import drive_coefficients
 
-__all__ = ["CurveWalk", "walk", "steady_state_at", "jump_pulls_in", "JUMP_DECAY_TIMES", "JUMP_SETTLED_RATE", "MAX_STEPS", "MAX_FOLDS", "OMEGA_MAX", "OMEGA_MIN", "PULL_IN",
+__all__ = ["CurveWalk", "walk", "steady_state_at", "jump_pulls_in", "JUMP_DECAY_TIMES", "JUMP_SETTLED_RATE", "CAPTURE_ITERATIONS", "JUMP_RTOL", "JUMP_ATOL", "MAX_STEPS", "MAX_FOLDS", "OMEGA_MAX", "OMEGA_MIN", "PULL_IN",
            "UNFINISHED"]
 
 Array = NDArray[np.float64]
@@ -35,7 +35,8 @@ Array = NDArray[np.float64]
 MAX_STEPS = 3000
 #: Most folds recorded per walk (a response curve of this slow flow has at most a few).
 MAX_FOLDS = 6
-_H_MAX, _H_MIN = 0.04, 1e-7
+#: Largest and smallest step of a walk (arc length in the (A, θ) plane).
+H_MAX, H_MIN = 0.04, 1e-7
 #: End reasons of a walk.
 OMEGA_MAX, OMEGA_MIN, PULL_IN, UNFINISHED = 1, 2, 3, 4
 
@@ -68,7 +69,8 @@ _Eval = tuple[Array, Array, Array, Array, Array]
 
 def _project(cols: dict[str, Array], A: Array, th: Array, law: str, series: Array | None,
              iters: int = 3) -> tuple[Array, Array, NDArray[np.bool_], _Eval]:
-    """Gauss–Newton onto G = 0 from (A, θ): returns A, θ and whether |G| fell below 1e-11 of its scale
+    """Gauss–Newton onto G = 0 from (A, θ), at most `iters` steps and none once |G| ≤ 1e-11 of its scale:
+    returns A, θ and whether |G| fell below that
     (a trial point far off the curve may overflow: it is then not converged, and its step is rejected)."""
     with np.errstate(all="ignore"):
         return _project_quiet(cols, A, th, law, series, iters)
@@ -76,13 +78,15 @@ def _project(cols: dict[str, Array], A: Array, th: Array, law: str, series: Arra
 
 def _project_quiet(cols: dict[str, Array], A: Array, th: Array, law: str, series: Array | None,
                    iters: int) -> tuple[Array, Array, NDArray[np.bool_], _Eval]:
-    for _ in range(iters):
-        G, GA, Gt, _, _, scale = _evaluate(cols, A, th, law, series)
-        n2 = GA * GA + Gt * Gt
-        A = A - G * GA / n2
-        th = th - G * Gt / n2
-        A = np.clip(A, 1e-9, 1.0 - 1e-9)
     G, GA, Gt, sig, D, scale = _evaluate(cols, A, th, law, series)
+    for _ in range(iters):
+        move = ~(np.abs(G) <= 1e-11 * scale)       # a converged point takes no more steps
+        if not np.any(move):
+            break
+        n2 = GA * GA + Gt * Gt
+        A = np.where(move, np.clip(A - G * GA / n2, 1e-9, 1.0 - 1e-9), A)
+        th = np.where(move, th - G * Gt / n2, th)
+        G, GA, Gt, sig, D, scale = _evaluate(cols, A, th, law, series)
     return A, th, np.abs(G) <= 1e-11 * scale, (G, GA, Gt, sig, D)
 
 
@@ -176,7 +180,7 @@ def walk(cols: dict[str, Array], A0: Array, th0: Array, increasing: bool, sigma_
         # rejected: halve the step (give up below the smallest step)
         rej = live[~ok]
         h[rej] *= 0.5
-        tiny = rej[h[rej] < _H_MIN]
+        tiny = rej[h[rej] < H_MIN]
         end[tiny] = UNFINISHED
         acc = live[ok]
         Dw = (sgn * Dn)[ok]                 # dσ/ds along the walking direction
@@ -190,7 +194,7 @@ def walk(cols: dict[str, Array], A0: Array, th0: Array, increasing: bool, sigma_
         tA[acc], tt[acc] = nA[ok], nt[ok]
         Dprev[acc] = Dw
         max_A[acc] = np.maximum(max_A[acc], An[ok])
-        h[acc] = np.minimum(1.5 * h[acc], _H_MAX)
+        h[acc] = np.minimum(1.5 * h[acc], H_MAX)
         sg_ok = sg[ok]
         e = np.where(An[ok] >= a_lim[acc], PULL_IN,
                      np.where(sg_ok >= sigma_hi[acc], OMEGA_MAX, np.where(sg_ok <= sigma_lo[acc], OMEGA_MIN, 0)))
@@ -248,6 +252,11 @@ _DP_E = (35 / 384 - 5179 / 57600, 0.0, 500 / 1113 - 7571 / 16695, 125 / 192 - 39
 JUMP_DECAY_TIMES = 12.0
 #: A jump has settled when every physical slow-flow rate is below this (units of x0 per τ).
 JUMP_SETTLED_RATE = 1e-7
+#: Newton iterations of one capture test: from within the capture radius 0.05 Newton converges in
+#: 4–5; a test that fails only postpones the decision to a later step (it cannot change it).
+CAPTURE_ITERATIONS = 6
+#: Relative and absolute error per step of the jump integration (units of x0).
+JUMP_RTOL, JUMP_ATOL = 1e-5, 1e-9
 
 
 def _cartesian_rates(cols: dict[str, Array], p: Array, q: Array, sigma: Array, law: str,
@@ -263,13 +272,13 @@ def _cartesian_rates(cols: dict[str, Array], p: Array, q: Array, sigma: Array, l
 
 
 def jump_pulls_in(cols: dict[str, Array], A_f: Array, th_f: Array, sigma: Array, a_lim: Array, law: str,
-                  series: Array | None, rtol: float = 1e-6, atol: float = 1e-9) -> NDArray[np.bool_]:
+                  series: Array | None, rtol: float = JUMP_RTOL, atol: float = JUMP_ATOL) -> NDArray[np.bool_]:
     """Whether the jump from (A_f, θ_f) at σ pulls in (see :func:`jump_end`)."""
     return jump_end(cols, A_f, th_f, sigma, a_lim, law, series, rtol, atol)[0]
 
 
 def jump_end(cols: dict[str, Array], A_f: Array, th_f: Array, sigma: Array, a_lim: Array, law: str,
-             series: Array | None, rtol: float = 1e-6, atol: float = 1e-9) -> tuple[NDArray[np.bool_], Array]:
+             series: Array | None, rtol: float = JUMP_RTOL, atol: float = JUMP_ATOL) -> tuple[NDArray[np.bool_], Array]:
     """Whether the slow flow at σ, started at the fold state (A_f, θ_f), reaches A = a_lim (pull-in)
     before it settles (all rates below :data:`JUMP_SETTLED_RATE`) or :data:`JUMP_DECAY_TIMES` decay times
     pass: the jump of a sweep a step past the fold (adaptive Dormand–Prince, per point). Returns the
@@ -327,6 +336,6 @@ def _captured(cols: dict[str, Array], y: Array, sigma: Array, a_lim: Array, law:
     converges to a stable state z* with |y − z*| = r ≤ 0.05 and A* + 2r < a_lim (a spiral that close to a
     stable focus only shrinks, so the jump cannot reach X_p any more)."""
     A, th = np.hypot(y[0], y[1]), np.arctan2(-y[1], y[0])
-    As, ts, ok, stable = steady_state_at(cols, A, th, sigma, law, series, iters=12)
+    As, ts, ok, stable = steady_state_at(cols, A, th, sigma, law, series, iters=CAPTURE_ITERATIONS)
     r = np.hypot(As * np.cos(ts) - y[0], -As * np.sin(ts) - y[1])
     return ok & stable & (r <= 0.05) & (As + 2.0 * r < a_lim)
