@@ -228,7 +228,7 @@ def _classify_chunk(batch: NondimBatch, window: tuple[float, float], law: str, k
 
 def _compiled_chunk(c: _Cols, a_lim: Array, window: tuple[float, float], series: Array) -> dict[str, Array]:
     """The classification of the valid points by the compiled kernel (:mod:`dynamics.batch.kernel`)."""
-    from dynamics.batch.kernel import classify_points
+    from dynamics.batch.kernel import classify_points, settings
 
     m = a_lim.size
     order = series.shape[-1] - 1
@@ -239,7 +239,7 @@ def _compiled_chunk(c: _Cols, a_lim: Array, window: tuple[float, float], series:
     res = {"topo": np.empty(m, dtype=np.int64), "up": np.empty(m), "down": np.empty(m), "max_A": np.empty(m),
            "n_folds": np.empty(m, dtype=np.int64), "pulled_up": np.empty(m, dtype=bool),
            "pulled_down": np.empty(m, dtype=bool)}
-    classify_points(par, np.ascontiguousarray(be * w_e0), np.ascontiguousarray(be * w_e2),
+    classify_points(settings(), par, np.ascontiguousarray(be * w_e0), np.ascontiguousarray(be * w_e2),
                     np.ascontiguousarray(bo * w_o1), np.ascontiguousarray(bo * w_o3),
                     np.ascontiguousarray(a_lim, dtype=float), float(window[0]), float(window[1]), res["topo"],
                     res["up"], res["down"], res["max_A"], res["n_folds"], res["pulled_up"], res["pulled_down"])

@@ -23,8 +23,8 @@ from numba import njit
 from numpy.typing import NDArray
 
 from dynamics.averaging.quasistatic import JUMP_OFFSET
-from dynamics.batch.trace import (CAPTURE_ITERATIONS, JUMP_ATOL, JUMP_DECAY_TIMES, JUMP_RTOL, JUMP_SETTLED_RATE, MAX_FOLDS, MAX_STEPS, OMEGA_MAX, OMEGA_MIN,
-                                  PULL_IN, UNFINISHED, H_MAX, H_MIN)
+from dynamics.batch import trace
+from dynamics.batch.trace import FOLD_TOL, OMEGA_MAX, OMEGA_MIN, PULL_IN, UNFINISHED
 
 __all__ = ["classify_points", "TOPOLOGY_LETTERS"]
 
@@ -34,6 +34,16 @@ Array = NDArray[np.float64]
 TOPOLOGY_LETTERS = "ABCD"
 
 _P_C1, _P_C4, _P_C7, _P_E, _P_BETA, _P_GAMMA, _P_XI, _P_B0, _P_B1 = range(9)
+(_H_MAX, _H_MIN, _MAX_STEPS, _MAX_FOLDS, _RTOL, _ATOL, _DECAY_TIMES, _SETTLED_RATE, _CAPTURE_ITERATIONS, _OFFSET,
+ _CHORD_TOL, _WALK_TOL) = range(12)
+
+
+def settings() -> Array:
+    """The step and tolerance constants of :mod:`dynamics.batch.trace` as the kernel's `cfg` argument
+    (passed at run time, so a change there never meets a stale compiled cache)."""
+    return np.array([trace.H_MAX, trace.H_MIN, trace.MAX_STEPS, trace.MAX_FOLDS, trace.JUMP_RTOL, trace.JUMP_ATOL,
+                     trace.JUMP_DECAY_TIMES, trace.JUMP_SETTLED_RATE, trace.CAPTURE_ITERATIONS, JUMP_OFFSET,
+                     trace.FOLD_CHORD_TOL, trace.WALK_TOL])
 
 
 @njit(cache=True, inline="always")
@@ -141,18 +151,19 @@ def _evaluate(A: float, th: float, par: Array, ce0: Array, ce2: Array, co1: Arra
 
 
 @njit(cache=True)
-def _project(A: float, th: float, iters: int, par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array):
-    """Gauss–Newton onto G = 0, at most `iters` steps, none once |G| ≤ 1e-11 of its scale
+def _project(A: float, th: float, iters: int, tol: float, par: Array, ce0: Array, ce2: Array, co1: Array,
+             co3: Array):
+    """Gauss–Newton onto G = 0, at most `iters` steps, none once |G| ≤ `tol` times its scale
     (trace._project): A, θ, converged, G_A, G_θ, σ, D."""
     G, GA, Gt, sig, Dfold, scale = _evaluate(A, th, par, ce0, ce2, co1, co3)
     for _ in range(iters):
-        if abs(G) <= 1e-11 * scale:
+        if abs(G) <= tol * scale:
             break
         n2 = GA * GA + Gt * Gt
         A = min(max(A - G * GA / n2, 1e-9), 1.0 - 1e-9)
         th = th - G * Gt / n2
         G, GA, Gt, sig, Dfold, scale = _evaluate(A, th, par, ce0, ce2, co1, co3)
-    return A, th, abs(G) <= 1e-11 * scale, GA, Gt, sig, Dfold
+    return A, th, abs(G) <= tol * scale, GA, Gt, sig, Dfold
 
 
 @njit(cache=True)
@@ -200,11 +211,11 @@ def _sign(x: float) -> float:
 
 @njit(cache=True)
 def _refine_fold(A0: float, t0: float, A1: float, t1: float, par: Array, ce0: Array, ce2: Array, co1: Array,
-                 co3: Array):
+                 co3: Array, tol: float):
     """The fold inside a bracket between two curve points (trace._refine_folds): A, θ, Ω."""
     a, b = 0.0, 1.0
-    Am, Tm, _, _, _, sm, fa = _project(A0, t0, 4, par, ce0, ce2, co1, co3)
-    fb = _project(A1, t1, 4, par, ce0, ce2, co1, co3)[6]
+    Am, Tm, _, _, _, sm, fa = _project(A0, t0, 4, FOLD_TOL, par, ce0, ce2, co1, co3)
+    fb = _project(A1, t1, 4, FOLD_TOL, par, ce0, ce2, co1, co3)[6]
     side = 0.0
     m_prev = -1.0
     for _ in range(40):
@@ -214,7 +225,8 @@ def _refine_fold(A0: float, t0: float, A1: float, t1: float, par: Array, ce0: Ar
             m = 0.5 * (a + b)
         if not (m > a and m < b):
             m = 0.5 * (a + b)
-        Am, Tm, _, _, _, sm, fm = _project(A0 + m * (A1 - A0), t0 + m * (t1 - t0), 4, par, ce0, ce2, co1, co3)
+        Am, Tm, _, _, _, sm, fm = _project(A0 + m * (A1 - A0), t0 + m * (t1 - t0), 4, FOLD_TOL, par, ce0, ce2,
+                                               co1, co3)
         right = _sign(fm) == _sign(fb)
         if right and side == -1.0:
             fa = 0.5 * fa
@@ -226,7 +238,7 @@ def _refine_fold(A0: float, t0: float, A1: float, t1: float, par: Array, ce0: Ar
         else:
             a, fa = m, fm
             side = 1.0
-        if b - a < 1e-13 or fm == 0 or abs(m - m_prev) < 1e-13:
+        if b - a < tol or fm == 0 or abs(m - m_prev) < tol:
             break
         m_prev = m
     return Am, Tm, math.sqrt(1.0 + sm)
@@ -234,12 +246,13 @@ def _refine_fold(A0: float, t0: float, A1: float, t1: float, par: Array, ce0: Ar
 
 @njit(cache=True)
 def _walk(A0: float, th0: float, increasing: bool, sigma_lo: float, sigma_hi: float, a_lim: float, par: Array,
-          ce0: Array, ce2: Array, co1: Array, co3: Array, fold: Array):
+          ce0: Array, ce2: Array, co1: Array, co3: Array, fold: Array, cfg: Array):
     """One walk (trace.walk); folds (A, θ, Ω) in walking order into `fold` (MAX_FOLDS, 3), NaN-padded.
     Returns the end reason, the number of folds met and the largest A."""
-    brackets = np.empty((MAX_FOLDS, 4))
+    h_max, h_min, max_folds, walk_tol = cfg[_H_MAX], cfg[_H_MIN], int(cfg[_MAX_FOLDS]), cfg[_WALK_TOL]
+    brackets = np.empty((max_folds, 4))
     A, th = A0, th0
-    _, _, _, GA, Gt, sig, Dn = _project(A, th, 0, par, ce0, ce2, co1, co3)
+    _, _, _, GA, Gt, sig, Dn = _project(A, th, 0, walk_tol, par, ce0, ce2, co1, co3)
     tA, tt = Gt, -GA
     flip = (Dn > 0) != increasing
     if flip:
@@ -247,14 +260,15 @@ def _walk(A0: float, th0: float, increasing: bool, sigma_lo: float, sigma_hi: fl
     nrm = math.hypot(tA, tt)
     tA, tt = tA / nrm, tt / nrm
     Dprev = -Dn if flip else Dn
+    kA = kt = 0.0                                  # curvature of the curve, from the last two tangents
     h = 0.01
     max_A = A0
     nf = 0
     end = 0
-    for _ in range(MAX_STEPS):
-        Ap = min(max(A + h * tA, 1e-9), 1.0 - 1e-9)
-        tp = th + h * tt
-        An, thn, conv, GA, Gt, sg, Dn = _project(Ap, tp, 3, par, ce0, ce2, co1, co3)
+    for _ in range(int(cfg[_MAX_STEPS])):
+        Ap = min(max(A + h * tA + 0.5 * h * h * kA, 1e-9), 1.0 - 1e-9)
+        tp = th + h * tt + 0.5 * h * h * kt
+        An, thn, conv, GA, Gt, sg, Dn = _project(Ap, tp, 3, walk_tol, par, ce0, ce2, co1, co3)
         nA, nt = Gt, -GA
         nrm = math.hypot(nA, nt)
         nA, nt = nA / nrm, nt / nrm
@@ -264,18 +278,19 @@ def _walk(A0: float, th0: float, increasing: bool, sigma_lo: float, sigma_hi: fl
         moved = math.hypot(An - A, thn - th)
         if not (conv and abs(dot) > 0.995 and moved < 1.5 * h and math.isfinite(An)):
             h *= 0.5
-            if h < H_MIN:
+            if h < h_min:
                 end = UNFINISHED
                 break
             continue
         Dw = sgn * Dn
         if _sign(Dw) != _sign(Dprev):
-            if nf < MAX_FOLDS:
+            if nf < max_folds:
                 brackets[nf, 0], brackets[nf, 1], brackets[nf, 2], brackets[nf, 3] = A, th, An, thn
             nf += 1
+        kA, kt = (nA - tA) / moved, (nt - tt) / moved
         A, th, tA, tt, Dprev = An, thn, nA, nt, Dw
         max_A = max(max_A, An)
-        h = min(1.5 * h, H_MAX)
+        h = min(1.5 * h, h_max)
         if An >= a_lim:
             end = PULL_IN
             max_A = a_lim
@@ -289,9 +304,10 @@ def _walk(A0: float, th0: float, increasing: bool, sigma_lo: float, sigma_hi: fl
     if end == 0:
         end = UNFINISHED
     fold[:, :] = np.nan
-    for k in range(min(nf, MAX_FOLDS)):
+    for k in range(min(nf, max_folds)):
         fold[k, 0], fold[k, 1], fold[k, 2] = _refine_fold(brackets[k, 0], brackets[k, 1], brackets[k, 2],
-                                                          brackets[k, 3], par, ce0, ce2, co1, co3)
+                                                          brackets[k, 3], par, ce0, ce2, co1, co3,
+                                                          cfg[_CHORD_TOL])
     return end, nf, max_A
 
 
@@ -321,23 +337,23 @@ _E5, _E6, _E7 = -2187 / 6784 + 92097 / 339200, 11 / 84 - 187 / 2100, -1 / 40
 
 @njit(cache=True)
 def _captured(p: float, q: float, sigma: float, a_lim: float, par: Array, ce0: Array, ce2: Array, co1: Array,
-              co3: Array) -> bool:
+              co3: Array, iters: int) -> bool:
     """trace._captured for one state."""
     A, th = math.hypot(p, q), math.atan2(-q, p)
-    As, ts, ok, stable = _steady_state_at(A, th, sigma, CAPTURE_ITERATIONS, par, ce0, ce2, co1, co3)
+    As, ts, ok, stable = _steady_state_at(A, th, sigma, iters, par, ce0, ce2, co1, co3)
     r = math.hypot(As * math.cos(ts) - p, -As * math.sin(ts) - q)
     return ok and stable and r <= 0.05 and As + 2.0 * r < a_lim
 
 
 @njit(cache=True)
 def _jump_pulls_in(A_f: float, th_f: float, sigma: float, a_lim: float, par: Array, ce0: Array, ce2: Array,
-                   co1: Array, co3: Array) -> bool:
+                   co1: Array, co3: Array, cfg: Array) -> bool:
     """trace.jump_end for one point: whether the jump reaches a_lim."""
-    rtol, atol = JUMP_RTOL, JUMP_ATOL
+    rtol, atol, settled_rate, iters = cfg[_RTOL], cfg[_ATOL], cfg[_SETTLED_RATE], int(cfg[_CAPTURE_ITERATIONS])
     y0, y1 = A_f * math.cos(th_f), -A_f * math.sin(th_f)
     t = 0.0
     h = 0.5
-    t_end = JUMP_DECAY_TIMES * 2.0 / par[_P_XI]
+    t_end = cfg[_DECAY_TIMES] * 2.0 / par[_P_XI]
     k10, k11 = _rates(y0, y1, sigma, par, ce0, ce2, co1, co3)
     for step in range(200_000):
         k20, k21 = _rates(y0 + h * (_A21 * k10), y1 + h * (_A21 * k11), sigma, par, ce0, ce2, co1, co3)
@@ -370,9 +386,9 @@ def _jump_pulls_in(A_f: float, th_f: float, sigma: float, a_lim: float, par: Arr
             if math.hypot(y0, y1) >= a_lim:
                 return True
             rate = max(abs(k10), abs(k11))
-            if rate < JUMP_SETTLED_RATE or t >= t_end:
+            if rate < settled_rate or t >= t_end:
                 return False
-            if rate < 1e-3 and step % 2 == 0 and _captured(y0, y1, sigma, a_lim, par, ce0, ce2, co1, co3):
+            if rate < 1e-3 and step % 2 == 0 and _captured(y0, y1, sigma, a_lim, par, ce0, ce2, co1, co3, iters):
                 return False
         if h < 1e-9:
             return False
@@ -392,18 +408,19 @@ def _start(Om: float, a_lim: float, par: Array, ce0: Array, ce2: Array, co1: Arr
 
 
 @njit(cache=True)
-def classify_points(par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array, a_lim: Array, lo: float,
+def classify_points(cfg: Array, par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array, a_lim: Array, lo: float,
                     hi: float, topo: NDArray[np.int64], up: Array, down: Array, max_A: Array,
                     n_folds: NDArray[np.int64], pulled_up: NDArray[np.bool_], pulled_down: NDArray[np.bool_]) -> None:
     """Topology (0–3 for A–D), up and down fold Ω, largest A, folds of the curve from Ω_lo and the two
     sweeps' pull-in of every point (rows of `par`, `ce*`, `co*`), written into the output arrays."""
     s_lo, s_hi = lo**2 - 1.0, hi**2 - 1.0
-    left = np.empty((MAX_FOLDS, 3))
-    right = np.empty((MAX_FOLDS, 3))
+    max_folds, offset = int(cfg[_MAX_FOLDS]), cfg[_OFFSET]
+    left = np.empty((max_folds, 3))
+    right = np.empty((max_folds, 3))
     for i in range(par.shape[0]):
         P, e0, e2, o1, o3, lim = par[i], ce0[i], ce2[i], co1[i], co3[i], a_lim[i]
         A0, t0 = _start(lo, lim, P, e0, e2, o1, o3)
-        end, nf, mA = _walk(A0, t0, True, s_lo - 1e-12, s_hi, lim, P, e0, e2, o1, o3, left)
+        end, nf, mA = _walk(A0, t0, True, s_lo - 1e-12, s_hi, lim, P, e0, e2, o1, o3, left, cfg)
         n_folds[i] = nf
         fu = np.full(3, np.nan)
         fd = np.full(3, np.nan)
@@ -411,7 +428,7 @@ def classify_points(par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array, 
             if nf > 0:
                 code = 1
                 k_hi, k_lo = -1, -1
-                for k in range(min(nf, MAX_FOLDS)):
+                for k in range(min(nf, max_folds)):
                     w = left[k, 2]
                     if math.isnan(w):
                         continue
@@ -426,7 +443,7 @@ def classify_points(par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array, 
                 code = 0
         else:
             A1, t1 = _start(hi, lim, P, e0, e2, o1, o3)
-            _, _, mB = _walk(A1, t1, False, s_lo, s_hi + 1e-12, lim, P, e0, e2, o1, o3, right)
+            _, _, mB = _walk(A1, t1, False, s_lo, s_hi + 1e-12, lim, P, e0, e2, o1, o3, right, cfg)
             fu[:] = left[0]
             fd[:] = right[0]
             code = 2 if (math.isfinite(fu[2]) and math.isfinite(fd[2]) and fd[2] < fu[2]) else 3
@@ -437,11 +454,11 @@ def classify_points(par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array, 
         pu = code != 0
         pd = code != 0
         if code != 0 and math.isfinite(fu[2]):
-            Om_j = fu[2] * (1.0 + JUMP_OFFSET)
-            pu = _jump_pulls_in(fu[0], fu[1], Om_j**2 - 1.0, lim, P, e0, e2, o1, o3)
+            Om_j = fu[2] * (1.0 + offset)
+            pu = _jump_pulls_in(fu[0], fu[1], Om_j**2 - 1.0, lim, P, e0, e2, o1, o3, cfg)
         if code != 0 and math.isfinite(fd[2]):
-            Om_j = fd[2] * (1.0 - JUMP_OFFSET)
-            pd = _jump_pulls_in(fd[0], fd[1], Om_j**2 - 1.0, lim, P, e0, e2, o1, o3)
+            Om_j = fd[2] * (1.0 - offset)
+            pd = _jump_pulls_in(fd[0], fd[1], Om_j**2 - 1.0, lim, P, e0, e2, o1, o3, cfg)
         pulled_up[i], pulled_down[i] = pu, pd
 
 

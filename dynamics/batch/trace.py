@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from dynamics.batch.coefficients import drive_coefficients
 
-__all__ = ["CurveWalk", "walk", "steady_state_at", "jump_pulls_in", "JUMP_DECAY_TIMES", "JUMP_SETTLED_RATE", "CAPTURE_ITERATIONS", "JUMP_RTOL", "JUMP_ATOL", "MAX_STEPS", "MAX_FOLDS", "OMEGA_MAX", "OMEGA_MIN", "PULL_IN",
+__all__ = ["CurveWalk", "walk", "steady_state_at", "jump_pulls_in", "JUMP_DECAY_TIMES", "JUMP_SETTLED_RATE", "CAPTURE_ITERATIONS", "JUMP_RTOL", "JUMP_ATOL", "MAX_STEPS", "MAX_FOLDS", "FOLD_CHORD_TOL", "WALK_TOL", "FOLD_TOL", "OMEGA_MAX", "OMEGA_MIN", "PULL_IN",
            "UNFINISHED"]
 
 Array = NDArray[np.float64]
@@ -35,6 +35,12 @@ Array = NDArray[np.float64]
 MAX_STEPS = 3000
 #: Most folds recorded per walk (a response curve of this slow flow has at most a few).
 MAX_FOLDS = 6
+#: |G| / |p0| at which a point counts as on the curve: for the walk's steps (they only sample the sign of
+#: the fold function and the end tests) and for the refined folds (whose Ω is reported).
+WALK_TOL, FOLD_TOL = 1e-9, 1e-11
+#: A fold is refined until its position along the bracketing chord (a fraction of it) moves less than
+#: this: Ω is stationary at a fold, so its error is of the order of this squared (times the chord, ≤ H_MAX).
+FOLD_CHORD_TOL = 1e-9
 #: Largest and smallest step of a walk (arc length in the (A, θ) plane).
 H_MAX, H_MIN = 0.04, 1e-7
 #: End reasons of a walk.
@@ -68,26 +74,26 @@ _Eval = tuple[Array, Array, Array, Array, Array]
 
 
 def _project(cols: dict[str, Array], A: Array, th: Array, law: str, series: Array | None,
-             iters: int = 3) -> tuple[Array, Array, NDArray[np.bool_], _Eval]:
-    """Gauss–Newton onto G = 0 from (A, θ), at most `iters` steps and none once |G| ≤ 1e-11 of its scale:
-    returns A, θ and whether |G| fell below that
+             iters: int = 3, tol: float = FOLD_TOL) -> tuple[Array, Array, NDArray[np.bool_], _Eval]:
+    """Gauss–Newton onto G = 0 from (A, θ), at most `iters` steps and none once |G| ≤ `tol` times its
+    scale |p0|: returns A, θ and whether |G| fell below that
     (a trial point far off the curve may overflow: it is then not converged, and its step is rejected)."""
     with np.errstate(all="ignore"):
-        return _project_quiet(cols, A, th, law, series, iters)
+        return _project_quiet(cols, A, th, law, series, iters, tol)
 
 
 def _project_quiet(cols: dict[str, Array], A: Array, th: Array, law: str, series: Array | None,
-                   iters: int) -> tuple[Array, Array, NDArray[np.bool_], _Eval]:
+                   iters: int, tol: float) -> tuple[Array, Array, NDArray[np.bool_], _Eval]:
     G, GA, Gt, sig, D, scale = _evaluate(cols, A, th, law, series)
     for _ in range(iters):
-        move = ~(np.abs(G) <= 1e-11 * scale)       # a converged point takes no more steps
+        move = ~(np.abs(G) <= tol * scale)         # a converged point takes no more steps
         if not np.any(move):
             break
         n2 = GA * GA + Gt * Gt
         A = np.where(move, np.clip(A - G * GA / n2, 1e-9, 1.0 - 1e-9), A)
         th = np.where(move, th - G * Gt / n2, th)
         G, GA, Gt, sig, D, scale = _evaluate(cols, A, th, law, series)
-    return A, th, np.abs(G) <= 1e-11 * scale, (G, GA, Gt, sig, D)
+    return A, th, np.abs(G) <= tol * scale, (G, GA, Gt, sig, D)
 
 
 @dataclass
@@ -152,13 +158,14 @@ def walk(cols: dict[str, Array], A0: Array, th0: Array, increasing: bool, sigma_
     max_A = A0.copy()
     brackets = np.full((P, MAX_FOLDS, 4), np.nan)
     A, th = A0.copy(), th0.copy()
-    _, GA, Gt, sig, D = _project(cols, A, th, law, series, iters=0)[3]
+    _, GA, Gt, sig, D = _project(cols, A, th, law, series, iters=0, tol=WALK_TOL)[3]
     tA, tt = Gt.copy(), -GA.copy()
     flip = (D > 0) != increasing            # D > 0: σ grows along (G_θ, −G_A)
     tA[flip], tt[flip] = -tA[flip], -tt[flip]
     nrm = np.hypot(tA, tt)
     tA, tt = tA / nrm, tt / nrm
     Dprev = np.where(flip, -D, D)          # dσ/ds along the walking direction (sign)
+    kA, kt = np.zeros(P), np.zeros(P)      # curvature of the curve, from the last two tangents
     h = np.full(P, 0.01)
     live = np.arange(P)
     for _ in range(MAX_STEPS):
@@ -166,9 +173,10 @@ def walk(cols: dict[str, Array], A0: Array, th0: Array, increasing: bool, sigma_
             break
         c = _sub(cols, live)
         ser = None if series is None else series[live]
-        Ap = np.clip(A[live] + h[live] * tA[live], 1e-9, 1.0 - 1e-9)
-        tp = th[live] + h[live] * tt[live]
-        An, thn, conv, (G, GA, Gt, sg, Dn) = _project(c, Ap, tp, law, ser)
+        hl = h[live]
+        Ap = np.clip(A[live] + hl * tA[live] + 0.5 * hl * hl * kA[live], 1e-9, 1.0 - 1e-9)
+        tp = th[live] + hl * tt[live] + 0.5 * hl * hl * kt[live]
+        An, thn, conv, (G, GA, Gt, sg, Dn) = _project(c, Ap, tp, law, ser, tol=WALK_TOL)
         nA, nt = Gt, -GA
         nrm = np.hypot(nA, nt)
         nA, nt = nA / nrm, nt / nrm
@@ -191,6 +199,7 @@ def walk(cols: dict[str, Array], A0: Array, th0: Array, increasing: bool, sigma_
                                              thn[ok][folded][nf[fp] < MAX_FOLDS]], axis=-1)
         nf[fp] += 1
         A[acc], th[acc] = An[ok], thn[ok]
+        kA[acc], kt[acc] = (nA[ok] - tA[acc]) / moved[ok], (nt[ok] - tt[acc]) / moved[ok]
         tA[acc], tt[acc] = nA[ok], nt[ok]
         Dprev[acc] = Dw
         max_A[acc] = np.maximum(max_A[acc], An[ok])
@@ -234,7 +243,7 @@ def _refine_folds(cols: dict[str, Array], br: Array, law: str, series: Array | N
         b, fb = np.where(right, m, b), np.where(right, fm, fb)
         a, fa = np.where(right, a, m), np.where(right, fa, fm)
         side = np.where(right, -1.0, 1.0)
-        if np.all((b - a < 1e-13) | (fm == 0) | (np.abs(m - m_prev) < 1e-13)):
+        if np.all((b - a < FOLD_CHORD_TOL) | (fm == 0) | (np.abs(m - m_prev) < FOLD_CHORD_TOL)):
             break
         m_prev = m
     return Am, Tm, np.sqrt(1.0 + sm)
