@@ -69,8 +69,9 @@ def _values(A: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array
         fo1 = fo1 * A2 + co1[j]
         fo3 = fo3 * A2 + co3[j]
     s = math.sqrt(1.0 - A2)
+    i_s = 1.0 / s
     s3 = s * s * s
-    t0 = 1.0 / s3
+    t0 = i_s * i_s * i_s
     iD = t0 / ((1.0 + s) * (1.0 + s))
     t2 = (1.0 + 2.0 * s - s3) * iD
     t3 = (1.0 + 2.0 * s) * iD
@@ -92,16 +93,19 @@ def _coefficients(A: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3:
     """(p0, p1, s0, s1, s2) and their A-derivatives at A (drive_coefficients for one point)."""
     c1, c4, c7, E, beta, gamma = par[_P_C1], par[_P_C4], par[_P_C7], par[_P_E], par[_P_BETA], par[_P_GAMMA]
     A2 = A * A
+    iA = 1.0 / A
     fe0, dfe0 = _horner2(ce0, A2)
     fe2, dfe2 = _horner2(ce2, A2)
     fo1, dfo1 = _horner2(co1, A2)
     fo3, dfo3 = _horner2(co3, A2)
     s = math.sqrt(1.0 - A2)
+    i_s = 1.0 / s
     s3 = s * s * s
     D = s3 * (1.0 + s) ** 2
-    t0 = 1.0 / s3
-    t2 = (1.0 + 2.0 * s - s3) / D
-    t3 = (1.0 + 2.0 * s) / D
+    iD = 1.0 / D
+    t0 = i_s * i_s * i_s
+    t2 = (1.0 + 2.0 * s - s3) * iD
+    t3 = (1.0 + 2.0 * s) * iD
     ge0 = c1 * fe0 + c7 * t0
     ge2 = c1 * fe2 + c7 * t2
     go1 = c1 * fo1 + c7 * t0
@@ -111,13 +115,13 @@ def _coefficients(A: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3:
     p0 = E * beta * (2.0 * c4 + 4.0 * (ge0 - ge2))
     p1 = 4.0 * E * b2 * A * h
     s0 = 0.75 * gamma * A2 - 4.0 * E * (go1 + b2 * h)
-    s1 = -4.0 * E * beta * (c4 + 2.0 * ge2) / A
+    s1 = -4.0 * E * beta * (c4 + 2.0 * ge2) * iA
     s2 = -4.0 * E * b2 * (go3 - h)
-    dsdA = -A / s
+    dsdA = -A * i_s
     dD = s * s * (1.0 + s) * (3.0 + 5.0 * s)
-    dt0 = -3.0 / (s3 * s) * dsdA
-    dt2 = ((2.0 - 3.0 * s * s) * D - (1.0 + 2.0 * s - s3) * dD) / (D * D) * dsdA
-    dt3 = (2.0 * D - (1.0 + 2.0 * s) * dD) / (D * D) * dsdA
+    dt0 = -3.0 * t0 * i_s * dsdA
+    dt2 = ((2.0 - 3.0 * s * s) - (1.0 + 2.0 * s - s3) * dD * iD) * iD * dsdA
+    dt3 = (2.0 - (1.0 + 2.0 * s) * dD * iD) * iD * dsdA
     dge0 = c1 * 2.0 * A * dfe0 + c7 * dt0
     dge2 = c1 * 2.0 * A * dfe2 + c7 * dt2
     dgo1 = c1 * 2.0 * A * dfo1 + c7 * dt0
@@ -126,7 +130,7 @@ def _coefficients(A: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3:
     dp0 = E * beta * 4.0 * (dge0 - dge2)
     dp1 = 4.0 * E * b2 * (h + A * dh)
     ds0 = 1.5 * gamma * A - 4.0 * E * (dgo1 + b2 * dh)
-    ds1 = -4.0 * E * beta * (2.0 * dge2) / A + 4.0 * E * beta * (c4 + 2.0 * ge2) / A2
+    ds1 = (-4.0 * E * beta * (2.0 * dge2) + 4.0 * E * beta * (c4 + 2.0 * ge2) * iA) * iA
     ds2 = -4.0 * E * b2 * (dgo3 - dh)
     return p0, p1, s0, s1, s2, dp0, dp1, ds0, ds1, ds2
 
@@ -141,11 +145,12 @@ def _evaluate(A: float, th: float, par: Array, ce0: Array, ce2: Array, co1: Arra
     w = p0 + p1 * c
     sig = s0 + c * (s1 + c * s2)
     Om = math.sqrt(max(1.0 + sig, 1e-300))
+    q = 0.25 * xi * A / Om
     sig_A = ds0 + c * (ds1 + c * ds2)
     sig_c = s1 + 2.0 * s2 * c
     G = s * w + 0.5 * xi * A * Om
-    G_A = s * (dp0 + dp1 * c) + 0.5 * xi * Om + 0.25 * xi * A * sig_A / Om
-    G_t = c * w - s * s * p1 - 0.25 * xi * A * s * sig_c / Om
+    G_A = s * (dp0 + dp1 * c) + 0.5 * xi * Om + q * sig_A
+    G_t = c * w - s * s * p1 - q * s * sig_c
     Dfold = sig_A * G_t + s * sig_c * G_A
     return G, G_A, G_t, sig, Dfold, abs(p0) + 1e-300
 
@@ -257,7 +262,7 @@ def _walk(A0: float, th0: float, increasing: bool, sigma_lo: float, sigma_hi: fl
     flip = (Dn > 0) != increasing
     if flip:
         tA, tt = -tA, -tt
-    nrm = math.hypot(tA, tt)
+    nrm = math.sqrt(tA * tA + tt * tt)
     tA, tt = tA / nrm, tt / nrm
     Dprev = -Dn if flip else Dn
     kA = kt = 0.0                                  # curvature of the curve, from the last two tangents
@@ -270,12 +275,12 @@ def _walk(A0: float, th0: float, increasing: bool, sigma_lo: float, sigma_hi: fl
         tp = th + h * tt + 0.5 * h * h * kt
         An, thn, conv, GA, Gt, sg, Dn = _project(Ap, tp, 3, walk_tol, par, ce0, ce2, co1, co3)
         nA, nt = Gt, -GA
-        nrm = math.hypot(nA, nt)
+        nrm = math.sqrt(nA * nA + nt * nt)
         nA, nt = nA / nrm, nt / nrm
         dot = nA * tA + nt * tt
         sgn = -1.0 if dot < 0 else 1.0
         nA, nt = sgn * nA, sgn * nt
-        moved = math.hypot(An - A, thn - th)
+        moved = math.sqrt((An - A) ** 2 + (thn - th) ** 2)
         if not (conv and abs(dot) > 0.995 and moved < 1.5 * h and math.isfinite(An)):
             h *= 0.5
             if h < h_min:
@@ -312,15 +317,15 @@ def _walk(A0: float, th0: float, increasing: bool, sigma_lo: float, sigma_hi: fl
 
 
 @njit(cache=True, inline="always")
-def _rates(p: float, q: float, sigma: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array):
-    """(p', q') of the drive slow flow at fixed σ (trace._cartesian_rates)."""
-    A = math.hypot(p, q)
+def _rates(p: float, q: float, sigma: float, inv_Om: float, par: Array, ce0: Array, ce2: Array, co1: Array,
+           co3: Array):
+    """(p', q') of the drive slow flow at fixed σ, 1/Ω = `inv_Om` (trace._cartesian_rates)."""
+    A = math.sqrt(p * p + q * q)
     iA = 1.0 / A
     c, s = p * iA, -q * iA
     p0, p1, s0, s1, s2 = _values(A, par, ce0, ce2, co1, co3)
-    Om = math.sqrt(1.0 + sigma)
-    dA = -s * (p0 + p1 * c) / Om - 0.5 * par[_P_XI] * A
-    AdT = 0.5 * A * (s0 + c * (s1 + c * s2) - sigma) / Om
+    dA = -s * (p0 + p1 * c) * inv_Om - 0.5 * par[_P_XI] * A
+    AdT = 0.5 * A * (s0 + c * (s1 + c * s2) - sigma) * inv_Om
     return dA * c - AdT * s, -dA * s - AdT * c
 
 
@@ -354,22 +359,23 @@ def _jump_pulls_in(A_f: float, th_f: float, sigma: float, a_lim: float, par: Arr
     t = 0.0
     h = 0.5
     t_end = cfg[_DECAY_TIMES] * 2.0 / par[_P_XI]
-    k10, k11 = _rates(y0, y1, sigma, par, ce0, ce2, co1, co3)
+    iOm = 1.0 / math.sqrt(1.0 + sigma)
+    k10, k11 = _rates(y0, y1, sigma, iOm, par, ce0, ce2, co1, co3)
     for step in range(200_000):
-        k20, k21 = _rates(y0 + h * (_A21 * k10), y1 + h * (_A21 * k11), sigma, par, ce0, ce2, co1, co3)
-        k30, k31 = _rates(y0 + h * (_A31 * k10 + _A32 * k20), y1 + h * (_A31 * k11 + _A32 * k21), sigma, par,
+        k20, k21 = _rates(y0 + h * (_A21 * k10), y1 + h * (_A21 * k11), sigma, iOm, par, ce0, ce2, co1, co3)
+        k30, k31 = _rates(y0 + h * (_A31 * k10 + _A32 * k20), y1 + h * (_A31 * k11 + _A32 * k21), sigma, iOm, par,
                           ce0, ce2, co1, co3)
         k40, k41 = _rates(y0 + h * (_A41 * k10 + _A42 * k20 + _A43 * k30),
-                          y1 + h * (_A41 * k11 + _A42 * k21 + _A43 * k31), sigma, par, ce0, ce2, co1, co3)
+                          y1 + h * (_A41 * k11 + _A42 * k21 + _A43 * k31), sigma, iOm, par, ce0, ce2, co1, co3)
         k50, k51 = _rates(y0 + h * (_A51 * k10 + _A52 * k20 + _A53 * k30 + _A54 * k40),
-                          y1 + h * (_A51 * k11 + _A52 * k21 + _A53 * k31 + _A54 * k41), sigma, par,
+                          y1 + h * (_A51 * k11 + _A52 * k21 + _A53 * k31 + _A54 * k41), sigma, iOm, par,
                           ce0, ce2, co1, co3)
         k60, k61 = _rates(y0 + h * (_A61 * k10 + _A62 * k20 + _A63 * k30 + _A64 * k40 + _A65 * k50),
-                          y1 + h * (_A61 * k11 + _A62 * k21 + _A63 * k31 + _A64 * k41 + _A65 * k51), sigma, par,
+                          y1 + h * (_A61 * k11 + _A62 * k21 + _A63 * k31 + _A64 * k41 + _A65 * k51), sigma, iOm, par,
                           ce0, ce2, co1, co3)
         z0 = y0 + h * (_A71 * k10 + _A73 * k30 + _A74 * k40 + _A75 * k50 + _A76 * k60)
         z1 = y1 + h * (_A71 * k11 + _A73 * k31 + _A74 * k41 + _A75 * k51 + _A76 * k61)
-        k70, k71 = _rates(z0, z1, sigma, par, ce0, ce2, co1, co3)
+        k70, k71 = _rates(z0, z1, sigma, iOm, par, ce0, ce2, co1, co3)
         e0 = h * (_E1 * k10 + _E3 * k30 + _E4 * k40 + _E5 * k50 + _E6 * k60 + _E7 * k70)
         e1 = h * (_E1 * k11 + _E3 * k31 + _E4 * k41 + _E5 * k51 + _E6 * k61 + _E7 * k71)
         scale = atol + rtol * max(abs(z0), abs(z1))
