@@ -255,6 +255,38 @@ def test_sweep_state_follows_the_slow_flow_sweep(model):
         assert np.max(np.abs(A[i][ok] - ref.A_d_m[ok])) < 1e-9 * 3e-5
 
 
+@pytest.mark.parametrize("force_law, n", [("taylor", 200), ("exact", 100)])
+def test_compiled_kernel_equals_the_numpy_reference(model, force_law, n):
+    """The numba kernel and the vectorised numpy path run the same algorithm, so on random points of the
+    benchmark's sampler the regions, topologies, pull-in flags and X_p are identical, and the fold
+    frequencies and largest amplitudes equal to 1e-9 relative: only the order of floating-point operations
+    differs (round-off, ~1e-15), while a difference in the walk moves its samples, hence the largest
+    amplitude, by a fraction of a step (≥ 1e-6), and one in the jumps flips pull-in flags."""
+    from dynamics.batch.engine import classify
+    from dynamics.batch.ranges import voltage_range
+
+    vr = voltage_range(model)
+    rng = np.random.default_rng(11)
+    lv = (np.log(vr.lo_V), np.log(vr.hi_V))
+    batch = nondim_batch(model, vd_V=np.exp(rng.uniform(*lv, n)), va_V=np.exp(rng.uniform(*lv, n)),
+                         theta_deg=rng.uniform(*vr.theta_deg, n), temperature_K=rng.uniform(*vr.temperature_K, n))
+    fast = classify(batch, force_law=force_law, kernel="numba")
+    ref = classify(batch, force_law=force_law, kernel="numpy")
+    assert set(ref.region[ref.valid].tolist()) == set("ABCD")           # every region is exercised
+    for name in ("region", "topology", "valid", "n_folds", "pulled_in_up", "pulled_in_down"):
+        assert np.array_equal(getattr(fast, name), getattr(ref, name)), name
+    for name in ("up_jump_Omega", "down_jump_Omega", "max_A_d_m", "pull_in_amplitude_m"):
+        a, b = getattr(fast, name), getattr(ref, name)
+        assert np.array_equal(np.isnan(a), np.isnan(b)), name
+        ok = np.isfinite(b)
+        assert np.max(np.abs(a[ok] - b[ok]) / np.abs(b[ok])) < 1e-9, name
+
+
+def test_kernel_must_be_known(model):
+    with pytest.raises(ParameterError, match="kernel must be one of"):
+        classify_regions(model, vd_V=10.0, va_V=10.0, kernel="fortran")
+
+
 def test_dask_local_cluster_gives_the_local_result(model):
     """The same kernel on a distributed.LocalCluster (threads) in chunks: results identical to the local run."""
     distributed = pytest.importorskip("distributed")
