@@ -121,9 +121,8 @@ def pull_in_amplitudes(batch: NondimBatch, kernel: str = "numpy") -> Array:
         from dynamics.batch.kernel import pull_in_amplitudes as compiled
 
         out = np.empty(batch.size)
-        with np.errstate(all="ignore"):
-            compiled(*(np.ascontiguousarray(q[k], dtype=float) for k in ("c1", "c5", "c6", "c7", "E", "gamma")),
-                     _XP_GRID, out)
+        c1, c5, c6, c7, E, gamma = (np.ascontiguousarray(q[k], dtype=float) for k in ("c1", "c5", "c6", "c7", "E", "gamma"))
+        compiled(c1, c5, c6, c7, E, gamma, _XP_GRID, out)
         return np.where(stiff0 > 0, out, np.nan)
     p = _cols(batch, 1)
     with np.errstate(all="ignore"):
@@ -226,7 +225,7 @@ def _classify_chunk(batch: NondimBatch, window: tuple[float, float], law: str, k
     return out
 
 
-def _compiled_chunk(c: _Cols, a_lim: Array, window: tuple[float, float], series: Array) -> dict[str, Array]:
+def _compiled_chunk(c: _Cols, a_lim: Array, window: tuple[float, float], series: Array) -> dict[str, NDArray[Any]]:
     """The classification of the valid points by the compiled kernel (:mod:`dynamics.batch.kernel`)."""
     from dynamics.batch.kernel import classify_points, settings
 
@@ -236,7 +235,7 @@ def _compiled_chunk(c: _Cols, a_lim: Array, window: tuple[float, float], series:
     be, bo = series[:, 0::2], series[:, 1::2]
     par = np.ascontiguousarray(np.stack([c["c1"], c["c4"], c["c7"], c["E"], c["beta"], c["gamma"], c["xi"],
                                          c["b"][:, 0], c["b"][:, 1]], axis=1), dtype=float)
-    res = {"topo": np.empty(m, dtype=np.int64), "up": np.empty(m), "down": np.empty(m), "max_A": np.empty(m),
+    res: dict[str, NDArray[Any]] = {"topo": np.empty(m, dtype=np.int64), "up": np.empty(m), "down": np.empty(m), "max_A": np.empty(m),
            "n_folds": np.empty(m, dtype=np.int64), "pulled_up": np.empty(m, dtype=bool),
            "pulled_down": np.empty(m, dtype=bool)}
     classify_points(settings(), par, np.ascontiguousarray(be * w_e0), np.ascontiguousarray(be * w_e2),
@@ -247,7 +246,7 @@ def _compiled_chunk(c: _Cols, a_lim: Array, window: tuple[float, float], series:
 
 
 def _reference_chunk(c: _Cols, a_lim: Array, window: tuple[float, float], law: str,
-                     series: Array | None) -> dict[str, Array]:
+                     series: Array | None) -> dict[str, NDArray[Any]]:
     """The classification of the valid points by the vectorised numpy reference (:mod:`dynamics.batch.trace`)."""
     lo, hi = window
     m = a_lim.size

@@ -57,7 +57,7 @@ def _horner2(coef: Array, x2: float) -> tuple[float, float]:
 
 
 @njit(cache=True, inline="always")
-def _values(A: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array):
+def _values(A: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array) -> tuple[float, float, float, float, float]:
     """(p0, p1, s0, s1, s2) at A, without the derivatives (the slow flow's rates need only these)."""
     c1, c4, c7, E, beta, gamma = par[_P_C1], par[_P_C4], par[_P_C7], par[_P_E], par[_P_BETA], par[_P_GAMMA]
     A2 = A * A
@@ -89,7 +89,7 @@ def _values(A: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array
 
 
 @njit(cache=True, inline="always")
-def _coefficients(A: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array):
+def _coefficients(A: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array) -> tuple[float, float, float, float, float, float, float, float, float, float]:
     """(p0, p1, s0, s1, s2) and their A-derivatives at A (drive_coefficients for one point)."""
     c1, c4, c7, E, beta, gamma = par[_P_C1], par[_P_C4], par[_P_C7], par[_P_E], par[_P_BETA], par[_P_GAMMA]
     A2 = A * A
@@ -136,7 +136,7 @@ def _coefficients(A: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3:
 
 
 @njit(cache=True, inline="always")
-def _evaluate(A: float, th: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array):
+def _evaluate(A: float, th: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array) -> tuple[float, float, float, float, float, float]:
     """G, G_A, G_θ, σ_ss, the fold function D and the scale |p0| at (A, θ) (trace._evaluate)."""
     p0, p1, s0, s1, s2, dp0, dp1, ds0, ds1, ds2 = _coefficients(A, par, ce0, ce2, co1, co3)
     c = math.cos(th)
@@ -157,7 +157,7 @@ def _evaluate(A: float, th: float, par: Array, ce0: Array, ce2: Array, co1: Arra
 
 @njit(cache=True)
 def _project(A: float, th: float, iters: int, tol: float, par: Array, ce0: Array, ce2: Array, co1: Array,
-             co3: Array):
+             co3: Array) -> tuple[float, float, bool, float, float, float, float]:
     """Gauss–Newton onto G = 0, at most `iters` steps, none once |G| ≤ `tol` times its scale
     (trace._project): A, θ, converged, G_A, G_θ, σ, D."""
     G, GA, Gt, sig, Dfold, scale = _evaluate(A, th, par, ce0, ce2, co1, co3)
@@ -173,7 +173,7 @@ def _project(A: float, th: float, iters: int, tol: float, par: Array, ce0: Array
 
 @njit(cache=True)
 def _steady_state_at(A: float, th: float, sigma: float, iters: int, par: Array, ce0: Array, ce2: Array,
-                     co1: Array, co3: Array):
+                     co1: Array, co3: Array) -> tuple[float, float, bool, bool]:
     """Newton on (g1, σ_ss − σ) at fixed σ (trace.steady_state_at): A, θ, converged, stable."""
     xi = par[_P_XI]
     Om = math.sqrt(1.0 + sigma)
@@ -216,7 +216,7 @@ def _sign(x: float) -> float:
 
 @njit(cache=True)
 def _refine_fold(A0: float, t0: float, A1: float, t1: float, par: Array, ce0: Array, ce2: Array, co1: Array,
-                 co3: Array, tol: float):
+                 co3: Array, tol: float) -> tuple[float, float, float]:
     """The fold inside a bracket between two curve points (trace._refine_folds): A, θ, Ω."""
     a, b = 0.0, 1.0
     Am, Tm, _, _, _, sm, fa = _project(A0, t0, 4, FOLD_TOL, par, ce0, ce2, co1, co3)
@@ -251,7 +251,7 @@ def _refine_fold(A0: float, t0: float, A1: float, t1: float, par: Array, ce0: Ar
 
 @njit(cache=True)
 def _walk(A0: float, th0: float, increasing: bool, sigma_lo: float, sigma_hi: float, a_lim: float, par: Array,
-          ce0: Array, ce2: Array, co1: Array, co3: Array, fold: Array, cfg: Array):
+          ce0: Array, ce2: Array, co1: Array, co3: Array, fold: Array, cfg: Array) -> tuple[int, int, float]:
     """One walk (trace.walk); folds (A, θ, Ω) in walking order into `fold` (MAX_FOLDS, 3), NaN-padded.
     Returns the end reason, the number of folds met and the largest A."""
     h_max, h_min, max_folds, walk_tol = cfg[_H_MAX], cfg[_H_MIN], int(cfg[_MAX_FOLDS]), cfg[_WALK_TOL]
@@ -318,7 +318,7 @@ def _walk(A0: float, th0: float, increasing: bool, sigma_lo: float, sigma_hi: fl
 
 @njit(cache=True, inline="always")
 def _rates(p: float, q: float, sigma: float, inv_Om: float, par: Array, ce0: Array, ce2: Array, co1: Array,
-           co3: Array):
+           co3: Array) -> tuple[float, float]:
     """(p', q') of the drive slow flow at fixed σ, 1/Ω = `inv_Om` (trace._cartesian_rates)."""
     A = math.sqrt(p * p + q * q)
     iA = 1.0 / A
@@ -402,7 +402,7 @@ def _jump_pulls_in(A_f: float, th_f: float, sigma: float, a_lim: float, par: Arr
 
 
 @njit(cache=True)
-def _start(Om: float, a_lim: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array):
+def _start(Om: float, a_lim: float, par: Array, ce0: Array, ce2: Array, co1: Array, co3: Array) -> tuple[float, float]:
     """The small-amplitude steady state at Ω: the linear state (engine._linear_state), polished by Newton."""
     c1, c4, c7, E, beta, xi = par[_P_C1], par[_P_C4], par[_P_C7], par[_P_E], par[_P_BETA], par[_P_XI]
     F1 = 4.0 * beta * E * (c4 + c1 * par[_P_B0] + c7)
