@@ -35,7 +35,7 @@ TOPOLOGY_LETTERS = "ABCD"
 
 _P_C1, _P_C4, _P_C7, _P_E, _P_BETA, _P_GAMMA, _P_XI, _P_B0, _P_B1 = range(9)
 (_H_MAX, _H_MIN, _MAX_STEPS, _MAX_FOLDS, _RTOL, _ATOL, _DECAY_TIMES, _SETTLED_RATE, _CAPTURE_ITERATIONS, _OFFSET,
- _CHORD_TOL, _WALK_TOL) = range(12)
+ _CHORD_TOL, _WALK_TOL, _FIRST_STEP) = range(13)
 
 
 def settings() -> Array:
@@ -43,7 +43,7 @@ def settings() -> Array:
     (passed at run time, so a change there never meets a stale compiled cache)."""
     return np.array([trace.H_MAX, trace.H_MIN, trace.MAX_STEPS, trace.MAX_FOLDS, trace.JUMP_RTOL, trace.JUMP_ATOL,
                      trace.JUMP_DECAY_TIMES, trace.JUMP_SETTLED_RATE, trace.CAPTURE_ITERATIONS, JUMP_OFFSET,
-                     trace.FOLD_CHORD_TOL, trace.WALK_TOL])
+                     trace.FOLD_CHORD_TOL, trace.WALK_TOL, trace.CAPTURE_FIRST_STEP])
 
 
 @njit(cache=True, inline="always")
@@ -172,14 +172,15 @@ def _project(A: float, th: float, iters: int, tol: float, par: Array, ce0: Array
 
 
 @njit(cache=True)
-def _steady_state_at(A: float, th: float, sigma: float, iters: int, par: Array, ce0: Array, ce2: Array,
-                     co1: Array, co3: Array) -> tuple[float, float, bool, bool]:
-    """Newton on (g1, σ_ss − σ) at fixed σ (trace.steady_state_at): A, θ, converged, stable."""
+def _steady_state_at(A: float, th: float, sigma: float, iters: int, first_step: float, par: Array, ce0: Array,
+                     ce2: Array, co1: Array, co3: Array) -> tuple[float, float, bool, bool]:
+    """Newton on (g1, σ_ss − σ) at fixed σ (trace.steady_state_at, given up after a first step longer
+    than `first_step`): A, θ, converged, stable."""
     xi = par[_P_XI]
     Om = math.sqrt(1.0 + sigma)
     ok = False
     det = np.nan
-    for _ in range(iters):
+    for k in range(iters):
         p0, p1, s0, s1, s2, dp0, dp1, ds0, ds1, ds2 = _coefficients(A, par, ce0, ce2, co1, co3)
         c = math.cos(th)
         s = math.sin(th)
@@ -193,6 +194,8 @@ def _steady_state_at(A: float, th: float, sigma: float, iters: int, par: Array, 
         det = a11 * a22 - a12 * a21
         dA = (g1 * a22 - g2 * a12) / det
         dt = (a11 * g2 - a21 * g1) / det
+        if k == 0 and not max(abs(dA), A * abs(dt)) <= first_step:
+            return A, th, False, det < 0
         step = max(abs(dA) / 0.05, abs(dt) / 0.3)
         damp = 1.0 / step if step > 1.0 else 1.0
         A = min(max(A - damp * dA, 1e-12), 1.0 - 1e-12)
@@ -342,10 +345,10 @@ _E5, _E6, _E7 = -2187 / 6784 + 92097 / 339200, 11 / 84 - 187 / 2100, -1 / 40
 
 @njit(cache=True)
 def _captured(p: float, q: float, sigma: float, a_lim: float, par: Array, ce0: Array, ce2: Array, co1: Array,
-              co3: Array, iters: int) -> bool:
+              co3: Array, iters: int, first_step: float) -> bool:
     """trace._captured for one state."""
     A, th = math.hypot(p, q), math.atan2(-q, p)
-    As, ts, ok, stable = _steady_state_at(A, th, sigma, iters, par, ce0, ce2, co1, co3)
+    As, ts, ok, stable = _steady_state_at(A, th, sigma, iters, first_step, par, ce0, ce2, co1, co3)
     r = math.hypot(As * math.cos(ts) - p, -As * math.sin(ts) - q)
     return ok and stable and r <= 0.05 and As + 2.0 * r < a_lim
 
@@ -355,6 +358,7 @@ def _jump_pulls_in(A_f: float, th_f: float, sigma: float, a_lim: float, par: Arr
                    co1: Array, co3: Array, cfg: Array) -> bool:
     """trace.jump_end for one point: whether the jump reaches a_lim."""
     rtol, atol, settled_rate, iters = cfg[_RTOL], cfg[_ATOL], cfg[_SETTLED_RATE], int(cfg[_CAPTURE_ITERATIONS])
+    first_step = cfg[_FIRST_STEP]
     y0, y1 = A_f * math.cos(th_f), -A_f * math.sin(th_f)
     t = 0.0
     h = 0.5
@@ -394,7 +398,8 @@ def _jump_pulls_in(A_f: float, th_f: float, sigma: float, a_lim: float, par: Arr
             rate = max(abs(k10), abs(k11))
             if rate < settled_rate or t >= t_end:
                 return False
-            if rate < 1e-3 and step % 2 == 0 and _captured(y0, y1, sigma, a_lim, par, ce0, ce2, co1, co3, iters):
+            if rate < 1e-3 and step % 2 == 0 and _captured(y0, y1, sigma, a_lim, par, ce0, ce2, co1, co3, iters,
+                                                                   first_step):
                 return False
         if h < 1e-9:
             return False
@@ -409,7 +414,7 @@ def _start(Om: float, a_lim: float, par: Array, ce0: Array, ce2: Array, co1: Arr
     k = 2.0 * E * (c1 * par[_P_B1] + 2.0 * c7) * (1.0 + 0.5 * beta**2)
     Z = F1 / complex(1.0 - k - Om**2, xi * Om)
     A, th = abs(Z), math.atan2(Z.imag, Z.real)
-    A, th, _, _ = _steady_state_at(min(A, 0.5 * a_lim), th, Om**2 - 1.0, 30, par, ce0, ce2, co1, co3)
+    A, th, _, _ = _steady_state_at(min(A, 0.5 * a_lim), th, Om**2 - 1.0, 30, np.inf, par, ce0, ce2, co1, co3)
     return A, th
 
 

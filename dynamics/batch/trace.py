@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from dynamics.batch.coefficients import drive_coefficients
 
-__all__ = ["CurveWalk", "walk", "steady_state_at", "jump_pulls_in", "JUMP_DECAY_TIMES", "JUMP_SETTLED_RATE", "CAPTURE_ITERATIONS", "JUMP_RTOL", "JUMP_ATOL", "MAX_STEPS", "MAX_FOLDS", "FOLD_CHORD_TOL", "WALK_TOL", "FOLD_TOL", "OMEGA_MAX", "OMEGA_MIN", "PULL_IN",
+__all__ = ["CurveWalk", "walk", "steady_state_at", "jump_pulls_in", "JUMP_DECAY_TIMES", "JUMP_SETTLED_RATE", "CAPTURE_ITERATIONS", "CAPTURE_FIRST_STEP", "JUMP_RTOL", "JUMP_ATOL", "MAX_STEPS", "MAX_FOLDS", "FOLD_CHORD_TOL", "WALK_TOL", "FOLD_TOL", "OMEGA_MAX", "OMEGA_MIN", "PULL_IN",
            "UNFINISHED"]
 
 Array = NDArray[np.float64]
@@ -109,9 +109,11 @@ class CurveWalk:
 
 
 def steady_state_at(cols: dict[str, Array], A: Array, th: Array, sigma: Array, law: str,
-                    series: Array | None, iters: int = 30
+                    series: Array | None, iters: int = 30, first_step: float | None = None
                     ) -> tuple[Array, Array, NDArray[np.bool_], NDArray[np.bool_]]:
     """Newton on (g1, σ_ss − σ) = 0 in (A, θ) at fixed σ from (A, θ); returns A, θ, converged, stable.
+    With `first_step`, a point whose first (undamped) Newton step moves A or Aθ by more than that is
+    given up at once (not converged, left where it was).
 
     g1 = sin θ (p0 + p1 cos θ) + ξΩA/2 = −ΩA′; the slow-flow Jacobian has trace −ξΩ and a determinant of
     the sign of −det ∂(g1, σ_ss)/∂(A, θ), so a steady state is stable where that Newton determinant is < 0.
@@ -119,7 +121,8 @@ def steady_state_at(cols: dict[str, Array], A: Array, th: Array, sigma: Array, l
     A, th = A.copy(), th.copy()
     ok = np.zeros(A.shape, dtype=bool)
     det = np.full(A.shape, np.nan)
-    for _ in range(iters):
+    far = np.zeros(A.shape, dtype=bool)
+    for k in range(iters):
         co = drive_coefficients(cols, A, force_law=law, derivatives=True, series=series)
         dp0, dp1, ds0, ds1, ds2 = co.derivatives()
         c, s = np.cos(th), np.sin(th)
@@ -135,12 +138,15 @@ def steady_state_at(cols: dict[str, Array], A: Array, th: Array, sigma: Array, l
         det = a11 * a22 - a12 * a21
         dA = (g1 * a22 - g2 * a12) / det
         dt = (a11 * g2 - a21 * g1) / det
+        if k == 0 and first_step is not None:
+            far = ~(np.maximum(np.abs(dA), A * np.abs(dt)) <= first_step)
+        dA, dt = np.where(far, 0.0, dA), np.where(far, 0.0, dt)
         step = np.maximum(np.abs(dA) / 0.05, np.abs(dt) / 0.3)
         damp = np.where(step > 1.0, 1.0 / np.maximum(step, 1.0), 1.0)
         A = np.clip(A - damp * dA, 1e-12, 1.0 - 1e-12)
         th = th - damp * dt
-        ok = (np.abs(dA) < 1e-14 * np.maximum(A, 1e-3)) & (np.abs(dt) < 1e-13)
-        if np.all(ok | ~np.isfinite(A)):
+        ok = (np.abs(dA) < 1e-14 * np.maximum(A, 1e-3)) & (np.abs(dt) < 1e-13) & ~far
+        if np.all(ok | far | ~np.isfinite(A)):
             break
     return A, th, ok, det < 0
 
@@ -264,6 +270,9 @@ JUMP_SETTLED_RATE = 1e-7
 #: Newton iterations of one capture test: from within the capture radius 0.05 Newton converges in
 #: 4–5; a test that fails only postpones the decision to a later step (it cannot change it).
 CAPTURE_ITERATIONS = 6
+#: A capture test stops after its first Newton step when that moves A or Aθ by more than this: inside
+#: the capture radius 0.05 the first step is about the distance to the state, so twice the radius.
+CAPTURE_FIRST_STEP = 0.1
 #: Relative and absolute error per step of the jump integration (units of x0).
 JUMP_RTOL, JUMP_ATOL = 1e-5, 1e-9
 
@@ -343,8 +352,10 @@ def _captured(cols: dict[str, Array], y: Array, sigma: Array, a_lim: Array, law:
               series: Array | None) -> NDArray[np.bool_]:
     """Whether slow-flow states y = (p, q) have been captured by a stable steady state: Newton from y
     converges to a stable state z* with |y − z*| = r ≤ 0.05 and A* + 2r < a_lim (a spiral that close to a
-    stable focus only shrinks, so the jump cannot reach X_p any more)."""
+    stable focus only shrinks, so the jump cannot reach X_p any more). Newton is not tried past a first
+    step longer than :data:`CAPTURE_FIRST_STEP` (near the ghost of the fold, where no state is close)."""
     A, th = np.hypot(y[0], y[1]), np.arctan2(-y[1], y[0])
-    As, ts, ok, stable = steady_state_at(cols, A, th, sigma, law, series, iters=CAPTURE_ITERATIONS)
+    As, ts, ok, stable = steady_state_at(cols, A, th, sigma, law, series, iters=CAPTURE_ITERATIONS,
+                                         first_step=CAPTURE_FIRST_STEP)
     r = np.hypot(As * np.cos(ts) - y[0], -As * np.sin(ts) - y[1])
     return ok & stable & (r <= 0.05) & (As + 2.0 * r < a_lim)
