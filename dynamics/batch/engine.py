@@ -147,7 +147,7 @@ _WELL_PROBE = np.array([0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95,
 def validity(batch: NondimBatch, window: tuple[float, float],
              kernel: str = "numpy") -> tuple[NDArray[np.bool_], NDArray[np.str_], Array]:
     """(valid, reason, X_p) per flattened point: the tests of :func:`dynamics.averaging.validity.check_averaging`
-    (X_p by :func:`pull_in_amplitudes` with `kernel`)."""
+    (X_p by :func:`pull_in_amplitudes` and the peak drive's probe on the compiled kernel or in numpy)."""
     n = batch.size
     q = _cols(batch)
     reason = np.full(n, "", dtype=object)
@@ -158,11 +158,20 @@ def validity(batch: NondimBatch, window: tuple[float, float],
     x_p = pull_in_amplitudes(batch, kernel)
     reason[np.isnan(x_p)] = "no static pull-in barrier at the DC bias (beyond static pull-in)"
     # peak of the AC drive (cos phi = 1): a rising zero of X + gamma X^3 - F_EX(X, 1) on (0, 1)
-    with np.errstate(all="ignore"):
-        g = (_WELL_PROBE[None, :] + q["gamma"][:, None] * _WELL_PROBE**3
-             - comb_force(_WELL_PROBE[None, :], 1.0, q["beta"][:, None], cast(NondimParams, _cols(batch, 1)),
-                          force_law="exact")[0])
-    no_well = ~np.any(g > 0, axis=1)
+    if kernel == "numba":
+        from dynamics.batch.kernel import peak_drive_rises
+
+        rises = np.empty(n, dtype=bool)
+        c1, c4, c5, c6, c7, E, beta, gamma = (np.ascontiguousarray(q[k], dtype=float)
+                                              for k in ("c1", "c4", "c5", "c6", "c7", "E", "beta", "gamma"))
+        peak_drive_rises(c1, c4, c5, c6, c7, E, beta, gamma, _WELL_PROBE, rises)
+        no_well = ~rises
+    else:
+        with np.errstate(all="ignore"):
+            g = (_WELL_PROBE[None, :] + q["gamma"][:, None] * _WELL_PROBE**3
+                 - comb_force(_WELL_PROBE[None, :], 1.0, q["beta"][:, None], cast(NondimParams, _cols(batch, 1)),
+                              force_law="exact")[0])
+        no_well = ~np.any(g > 0, axis=1)
     if np.any(no_well):
         from dynamics.core.pullin import peak_drive_has_well   # the fine-grid test, for the few unclear points
 

@@ -507,3 +507,25 @@ def pull_in_amplitudes(c1: Array, c5: Array, c6: Array, c7: Array, E: Array, gam
             else:
                 hi = mid
         out[i] = 0.5 * (lo + hi)
+
+
+@njit(cache=True)
+def _f(u: float) -> float:
+    """f of the normalised overlap u (dynamics.core.electrostatics.f_of_overlap)."""
+    return (1.0 + 1.0 / u) / (u + math.log(u))
+
+
+@njit(cache=True)
+def peak_drive_rises(c1: Array, c4: Array, c5: Array, c6: Array, c7: Array, E: Array, beta: Array, gamma: Array,
+                     probe: Array, out: NDArray[np.bool_]) -> None:
+    """Whether X + γX³ − F_EX(X, cos Ωτ = 1) (exact comb force at the peak of the AC drive) is > 0 at some
+    of the amplitudes `probe`, per point into `out` (the first test of engine.validity's well check)."""
+    for i in range(c1.shape[0]):
+        wp, wm = (1.0 + beta[i]) ** 2, (1.0 - beta[i]) ** 2
+        out[i] = False
+        for X in probe:
+            F = (c1[i] * E[i] * (_f(c5[i] + c6[i] * X) * wp - _f(c5[i] - c6[i] * X) * wm)
+                 + c7[i] * E[i] * (wp / (1.0 - X) ** 2 - wm / (1.0 + X) ** 2) + 4.0 * c4[i] * E[i] * beta[i])
+            if X + gamma[i] * X**3 - F > 0:
+                out[i] = True
+                break

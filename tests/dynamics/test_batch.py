@@ -282,6 +282,23 @@ def test_compiled_kernel_equals_the_numpy_reference(model, force_law, n):
         assert np.max(np.abs(a[ok] - b[ok]) / np.abs(b[ok])) < 1e-9, name
 
 
+def test_compiled_validity_equals_the_numpy_reference(model):
+    """Validity, reason and X_p of the compiled kernel equal numpy's on points spread up to ten times the
+    device's range, so that every reason occurs (X_p to 1e-14: the same bisection, round-off apart)."""
+    from dynamics.averaging.validity import REGION_WINDOW
+    from dynamics.batch.engine import validity
+
+    rng = np.random.default_rng(3)
+    batch = nondim_batch(model, vd_V=np.exp(rng.uniform(np.log(5.0), np.log(650.0), 600)),
+                         va_V=np.exp(rng.uniform(0.0, np.log(650.0), 600)), theta_deg=rng.uniform(-2.0, 2.0, 600))
+    ok0, why0, xp0 = validity(batch, REGION_WINDOW, "numpy")
+    ok1, why1, xp1 = validity(batch, REGION_WINDOW, "numba")
+    assert {r.split(" =")[0] for r in why0} >= {"", "drive beyond pull-in at the peak of the AC drive", "forcing F0"}
+    assert np.array_equal(ok0, ok1) and np.array_equal(why0, why1)
+    assert np.array_equal(np.isnan(xp0), np.isnan(xp1))
+    assert np.nanmax(np.abs(xp1 - xp0) / xp0) < 1e-14
+
+
 def test_kernel_must_be_known(model):
     with pytest.raises(ParameterError, match="kernel must be one of"):
         classify_regions(model, vd_V=10.0, va_V=10.0, kernel="fortran")
