@@ -7,14 +7,15 @@ equation for the steady states,
 
 whose zero set is the whole response curve (its crossings of a line A = const are the admissible roots
 of the quartic). The curve is smooth in (A, θ) even where it is steep in Ω, so it is followed with
-a vectorised predictor–corrector (tangent step, then Gauss–Newton back onto G = 0) with per-point
-step control, every point of a chunk advancing together. Along the curve
+a vectorised predictor–corrector (tangent step plus the curvature of the last two tangents, then
+Gauss–Newton back onto G = 0) with per-point step control, every point of a chunk advancing together.
+This is the numpy reference of the compiled per-point kernel :mod:`dynamics.batch.kernel`. Along the curve
 
     dσ/ds = σ_A t_A − sin θ σ_c t_θ ∝ det of the 2×2 steady-state Jacobian,
 
 so its sign changes are the folds (dΩ/ds = 0) and its sign is the stability (stable where σ grows along
 t = (G_θ, −G_A)). Each fold is refined by regula falsi on dσ/ds along the bracketing chord, projected
-onto the curve, to round-off (docs/theory/batch.rst).
+onto the curve (docs/theory/batch.rst).
 """
 
 from __future__ import annotations
