@@ -15,8 +15,10 @@ and, when it does not reach Ω_hi, from the one at Ω_hi. Topology and region ha
   (:func:`dynamics.batch.trace.jump_pulls_in`), a sweep with no fold before X_p pulling in.
 
 Outside the averaging's validity the region is :data:`OUTSIDE` ("-") with the reason; never a region.
-Work proceeds in chunks of at most :data:`CHUNK_POINTS` points (memory per chunk is a few hundred
-arrays of that length).
+Work proceeds in chunks of at most :data:`CHUNK_POINTS` points. The classification runs in the compiled
+per-point kernel :mod:`dynamics.batch.kernel` (``kernel="numba"``, the default; memory per chunk a few
+arrays of its length) or in the vectorised numpy reference (``kernel="numpy"``; a few hundred arrays),
+the same algorithm, held equal by the tests.
 """
 
 from __future__ import annotations
