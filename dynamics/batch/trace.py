@@ -7,14 +7,15 @@ equation for the steady states,
 
 whose zero set is the whole response curve (its crossings of a line A = const are the admissible roots
 of the quartic). The curve is smooth in (A, θ) even where it is steep in Ω, so it is followed with
-a vectorised predictor–corrector (tangent step, then Gauss–Newton back onto G = 0) with per-point
-step control, every point of a chunk advancing together. Along the curve
+a vectorised predictor–corrector (tangent step plus the curvature of the last two tangents, then
+Gauss–Newton back onto G = 0) with per-point step control, every point of a chunk advancing together.
+This is the numpy reference of the compiled per-point kernel :mod:`dynamics.batch.kernel`. Along the curve
 
     dσ/ds = σ_A t_A − sin θ σ_c t_θ ∝ det of the 2×2 steady-state Jacobian,
 
 so its sign changes are the folds (dΩ/ds = 0) and its sign is the stability (stable where σ grows along
 t = (G_θ, −G_A)). Each fold is refined by regula falsi on dσ/ds along the bracketing chord, projected
-onto the curve, to round-off (docs/theory/batch.rst).
+onto the curve (docs/theory/batch.rst).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from numpy.typing import NDArray
 
 from dynamics.batch.coefficients import drive_coefficients
 
-__all__ = ["CurveWalk", "walk", "steady_state_at", "jump_pulls_in", "JUMP_DECAY_TIMES", "JUMP_SETTLED_RATE", "MAX_STEPS", "MAX_FOLDS", "OMEGA_MAX", "OMEGA_MIN", "PULL_IN",
+__all__ = ["CurveWalk", "walk", "steady_state_at", "jump_pulls_in", "JUMP_DECAY_TIMES", "JUMP_SETTLED_RATE", "CAPTURE_ITERATIONS", "CAPTURE_FIRST_STEP", "JUMP_RTOL", "JUMP_ATOL", "MAX_STEPS", "MAX_FOLDS", "FOLD_CHORD_TOL", "WALK_TOL", "FOLD_TOL", "OMEGA_MAX", "OMEGA_MIN", "PULL_IN",
            "UNFINISHED"]
 
 Array = NDArray[np.float64]
@@ -35,7 +36,14 @@ Array = NDArray[np.float64]
 MAX_STEPS = 3000
 #: Most folds recorded per walk (a response curve of this slow flow has at most a few).
 MAX_FOLDS = 6
-_H_MAX, _H_MIN = 0.04, 1e-7
+#: |G| / |p0| at which a point counts as on the curve: for the walk's steps (they only sample the sign of
+#: the fold function and the end tests) and for the refined folds (whose Ω is reported).
+WALK_TOL, FOLD_TOL = 1e-9, 1e-11
+#: A fold is refined until its position along the bracketing chord (a fraction of it) moves less than
+#: this: Ω is stationary at a fold, so its error is of the order of this squared (times the chord, ≤ H_MAX).
+FOLD_CHORD_TOL = 1e-9
+#: Largest and smallest step of a walk (arc length in the (A, θ) plane).
+H_MAX, H_MIN = 0.04, 1e-7
 #: End reasons of a walk.
 OMEGA_MAX, OMEGA_MIN, PULL_IN, UNFINISHED = 1, 2, 3, 4
 
@@ -67,23 +75,26 @@ _Eval = tuple[Array, Array, Array, Array, Array]
 
 
 def _project(cols: dict[str, Array], A: Array, th: Array, law: str, series: Array | None,
-             iters: int = 3) -> tuple[Array, Array, NDArray[np.bool_], _Eval]:
-    """Gauss–Newton onto G = 0 from (A, θ): returns A, θ and whether |G| fell below 1e-11 of its scale
+             iters: int = 3, tol: float = FOLD_TOL) -> tuple[Array, Array, NDArray[np.bool_], _Eval]:
+    """Gauss–Newton onto G = 0 from (A, θ), at most `iters` steps and none once |G| ≤ `tol` times its
+    scale |p0|: returns A, θ and whether |G| fell below that
     (a trial point far off the curve may overflow: it is then not converged, and its step is rejected)."""
     with np.errstate(all="ignore"):
-        return _project_quiet(cols, A, th, law, series, iters)
+        return _project_quiet(cols, A, th, law, series, iters, tol)
 
 
 def _project_quiet(cols: dict[str, Array], A: Array, th: Array, law: str, series: Array | None,
-                   iters: int) -> tuple[Array, Array, NDArray[np.bool_], _Eval]:
-    for _ in range(iters):
-        G, GA, Gt, _, _, scale = _evaluate(cols, A, th, law, series)
-        n2 = GA * GA + Gt * Gt
-        A = A - G * GA / n2
-        th = th - G * Gt / n2
-        A = np.clip(A, 1e-9, 1.0 - 1e-9)
+                   iters: int, tol: float) -> tuple[Array, Array, NDArray[np.bool_], _Eval]:
     G, GA, Gt, sig, D, scale = _evaluate(cols, A, th, law, series)
-    return A, th, np.abs(G) <= 1e-11 * scale, (G, GA, Gt, sig, D)
+    for _ in range(iters):
+        move = ~(np.abs(G) <= tol * scale)         # a converged point takes no more steps
+        if not np.any(move):
+            break
+        n2 = GA * GA + Gt * Gt
+        A = np.where(move, np.clip(A - G * GA / n2, 1e-9, 1.0 - 1e-9), A)
+        th = np.where(move, th - G * Gt / n2, th)
+        G, GA, Gt, sig, D, scale = _evaluate(cols, A, th, law, series)
+    return A, th, np.abs(G) <= tol * scale, (G, GA, Gt, sig, D)
 
 
 @dataclass
@@ -99,9 +110,11 @@ class CurveWalk:
 
 
 def steady_state_at(cols: dict[str, Array], A: Array, th: Array, sigma: Array, law: str,
-                    series: Array | None, iters: int = 30
+                    series: Array | None, iters: int = 30, first_step: float | None = None
                     ) -> tuple[Array, Array, NDArray[np.bool_], NDArray[np.bool_]]:
     """Newton on (g1, σ_ss − σ) = 0 in (A, θ) at fixed σ from (A, θ); returns A, θ, converged, stable.
+    With `first_step`, a point whose first (undamped) Newton step moves A or Aθ by more than that is
+    given up at once (not converged, left where it was).
 
     g1 = sin θ (p0 + p1 cos θ) + ξΩA/2 = −ΩA′; the slow-flow Jacobian has trace −ξΩ and a determinant of
     the sign of −det ∂(g1, σ_ss)/∂(A, θ), so a steady state is stable where that Newton determinant is < 0.
@@ -109,7 +122,8 @@ def steady_state_at(cols: dict[str, Array], A: Array, th: Array, sigma: Array, l
     A, th = A.copy(), th.copy()
     ok = np.zeros(A.shape, dtype=bool)
     det = np.full(A.shape, np.nan)
-    for _ in range(iters):
+    far = np.zeros(A.shape, dtype=bool)
+    for k in range(iters):
         co = drive_coefficients(cols, A, force_law=law, derivatives=True, series=series)
         dp0, dp1, ds0, ds1, ds2 = co.derivatives()
         c, s = np.cos(th), np.sin(th)
@@ -125,12 +139,15 @@ def steady_state_at(cols: dict[str, Array], A: Array, th: Array, sigma: Array, l
         det = a11 * a22 - a12 * a21
         dA = (g1 * a22 - g2 * a12) / det
         dt = (a11 * g2 - a21 * g1) / det
+        if k == 0 and first_step is not None:
+            far = ~(np.maximum(np.abs(dA), A * np.abs(dt)) <= first_step)
+        dA, dt = np.where(far, 0.0, dA), np.where(far, 0.0, dt)
         step = np.maximum(np.abs(dA) / 0.05, np.abs(dt) / 0.3)
         damp = np.where(step > 1.0, 1.0 / np.maximum(step, 1.0), 1.0)
         A = np.clip(A - damp * dA, 1e-12, 1.0 - 1e-12)
         th = th - damp * dt
-        ok = (np.abs(dA) < 1e-14 * np.maximum(A, 1e-3)) & (np.abs(dt) < 1e-13)
-        if np.all(ok | ~np.isfinite(A)):
+        ok = (np.abs(dA) < 1e-14 * np.maximum(A, 1e-3)) & (np.abs(dt) < 1e-13) & ~far
+        if np.all(ok | far | ~np.isfinite(A)):
             break
     return A, th, ok, det < 0
 
@@ -148,13 +165,14 @@ def walk(cols: dict[str, Array], A0: Array, th0: Array, increasing: bool, sigma_
     max_A = A0.copy()
     brackets = np.full((P, MAX_FOLDS, 4), np.nan)
     A, th = A0.copy(), th0.copy()
-    _, GA, Gt, sig, D = _project(cols, A, th, law, series, iters=0)[3]
+    _, GA, Gt, sig, D = _project(cols, A, th, law, series, iters=0, tol=WALK_TOL)[3]
     tA, tt = Gt.copy(), -GA.copy()
     flip = (D > 0) != increasing            # D > 0: σ grows along (G_θ, −G_A)
     tA[flip], tt[flip] = -tA[flip], -tt[flip]
     nrm = np.hypot(tA, tt)
     tA, tt = tA / nrm, tt / nrm
     Dprev = np.where(flip, -D, D)          # dσ/ds along the walking direction (sign)
+    kA, kt = np.zeros(P), np.zeros(P)      # curvature of the curve, from the last two tangents
     h = np.full(P, 0.01)
     live = np.arange(P)
     for _ in range(MAX_STEPS):
@@ -162,9 +180,10 @@ def walk(cols: dict[str, Array], A0: Array, th0: Array, increasing: bool, sigma_
             break
         c = _sub(cols, live)
         ser = None if series is None else series[live]
-        Ap = np.clip(A[live] + h[live] * tA[live], 1e-9, 1.0 - 1e-9)
-        tp = th[live] + h[live] * tt[live]
-        An, thn, conv, (G, GA, Gt, sg, Dn) = _project(c, Ap, tp, law, ser)
+        hl = h[live]
+        Ap = np.clip(A[live] + hl * tA[live] + 0.5 * hl * hl * kA[live], 1e-9, 1.0 - 1e-9)
+        tp = th[live] + hl * tt[live] + 0.5 * hl * hl * kt[live]
+        An, thn, conv, (G, GA, Gt, sg, Dn) = _project(c, Ap, tp, law, ser, tol=WALK_TOL)
         nA, nt = Gt, -GA
         nrm = np.hypot(nA, nt)
         nA, nt = nA / nrm, nt / nrm
@@ -176,7 +195,7 @@ def walk(cols: dict[str, Array], A0: Array, th0: Array, increasing: bool, sigma_
         # rejected: halve the step (give up below the smallest step)
         rej = live[~ok]
         h[rej] *= 0.5
-        tiny = rej[h[rej] < _H_MIN]
+        tiny = rej[h[rej] < H_MIN]
         end[tiny] = UNFINISHED
         acc = live[ok]
         Dw = (sgn * Dn)[ok]                 # dσ/ds along the walking direction
@@ -187,10 +206,11 @@ def walk(cols: dict[str, Array], A0: Array, th0: Array, increasing: bool, sigma_
                                              thn[ok][folded][nf[fp] < MAX_FOLDS]], axis=-1)
         nf[fp] += 1
         A[acc], th[acc] = An[ok], thn[ok]
+        kA[acc], kt[acc] = (nA[ok] - tA[acc]) / moved[ok], (nt[ok] - tt[acc]) / moved[ok]
         tA[acc], tt[acc] = nA[ok], nt[ok]
         Dprev[acc] = Dw
         max_A[acc] = np.maximum(max_A[acc], An[ok])
-        h[acc] = np.minimum(1.5 * h[acc], _H_MAX)
+        h[acc] = np.minimum(1.5 * h[acc], H_MAX)
         sg_ok = sg[ok]
         e = np.where(An[ok] >= a_lim[acc], PULL_IN,
                      np.where(sg_ok >= sigma_hi[acc], OMEGA_MAX, np.where(sg_ok <= sigma_lo[acc], OMEGA_MIN, 0)))
@@ -230,7 +250,7 @@ def _refine_folds(cols: dict[str, Array], br: Array, law: str, series: Array | N
         b, fb = np.where(right, m, b), np.where(right, fm, fb)
         a, fa = np.where(right, a, m), np.where(right, fa, fm)
         side = np.where(right, -1.0, 1.0)
-        if np.all((b - a < 1e-13) | (fm == 0) | (np.abs(m - m_prev) < 1e-13)):
+        if np.all((b - a < FOLD_CHORD_TOL) | (fm == 0) | (np.abs(m - m_prev) < FOLD_CHORD_TOL)):
             break
         m_prev = m
     return Am, Tm, np.sqrt(1.0 + sm)
@@ -248,6 +268,14 @@ _DP_E = (35 / 384 - 5179 / 57600, 0.0, 500 / 1113 - 7571 / 16695, 125 / 192 - 39
 JUMP_DECAY_TIMES = 12.0
 #: A jump has settled when every physical slow-flow rate is below this (units of x0 per τ).
 JUMP_SETTLED_RATE = 1e-7
+#: Newton iterations of one capture test: from within the capture radius 0.05 Newton converges in
+#: 4–5; a test that fails only postpones the decision to a later step (it cannot change it).
+CAPTURE_ITERATIONS = 6
+#: A capture test stops after its first Newton step when that moves A or Aθ by more than this: inside
+#: the capture radius 0.05 the first step is about the distance to the state, so twice the radius.
+CAPTURE_FIRST_STEP = 0.1
+#: Relative and absolute error per step of the jump integration (units of x0).
+JUMP_RTOL, JUMP_ATOL = 1e-5, 1e-9
 
 
 def _cartesian_rates(cols: dict[str, Array], p: Array, q: Array, sigma: Array, law: str,
@@ -263,13 +291,13 @@ def _cartesian_rates(cols: dict[str, Array], p: Array, q: Array, sigma: Array, l
 
 
 def jump_pulls_in(cols: dict[str, Array], A_f: Array, th_f: Array, sigma: Array, a_lim: Array, law: str,
-                  series: Array | None, rtol: float = 1e-6, atol: float = 1e-9) -> NDArray[np.bool_]:
+                  series: Array | None, rtol: float = JUMP_RTOL, atol: float = JUMP_ATOL) -> NDArray[np.bool_]:
     """Whether the jump from (A_f, θ_f) at σ pulls in (see :func:`jump_end`)."""
     return jump_end(cols, A_f, th_f, sigma, a_lim, law, series, rtol, atol)[0]
 
 
 def jump_end(cols: dict[str, Array], A_f: Array, th_f: Array, sigma: Array, a_lim: Array, law: str,
-             series: Array | None, rtol: float = 1e-6, atol: float = 1e-9) -> tuple[NDArray[np.bool_], Array]:
+             series: Array | None, rtol: float = JUMP_RTOL, atol: float = JUMP_ATOL) -> tuple[NDArray[np.bool_], Array]:
     """Whether the slow flow at σ, started at the fold state (A_f, θ_f), reaches A = a_lim (pull-in)
     before it settles (all rates below :data:`JUMP_SETTLED_RATE`) or :data:`JUMP_DECAY_TIMES` decay times
     pass: the jump of a sweep a step past the fold (adaptive Dormand–Prince, per point). Returns the
@@ -325,8 +353,10 @@ def _captured(cols: dict[str, Array], y: Array, sigma: Array, a_lim: Array, law:
               series: Array | None) -> NDArray[np.bool_]:
     """Whether slow-flow states y = (p, q) have been captured by a stable steady state: Newton from y
     converges to a stable state z* with |y − z*| = r ≤ 0.05 and A* + 2r < a_lim (a spiral that close to a
-    stable focus only shrinks, so the jump cannot reach X_p any more)."""
+    stable focus only shrinks, so the jump cannot reach X_p any more). Newton is not tried past a first
+    step longer than :data:`CAPTURE_FIRST_STEP` (near the ghost of the fold, where no state is close)."""
     A, th = np.hypot(y[0], y[1]), np.arctan2(-y[1], y[0])
-    As, ts, ok, stable = steady_state_at(cols, A, th, sigma, law, series, iters=12)
+    As, ts, ok, stable = steady_state_at(cols, A, th, sigma, law, series, iters=CAPTURE_ITERATIONS,
+                                         first_step=CAPTURE_FIRST_STEP)
     r = np.hypot(As * np.cos(ts) - y[0], -As * np.sin(ts) - y[1])
     return ok & stable & (r <= 0.05) & (As + 2.0 * r < a_lim)
