@@ -2,7 +2,7 @@
 
 Each checkout writes the whole report (Figs. 6–24 and the 27 claims) into a fresh folder with its own
 ``.venv``; printed: each wall time (and the ratio), every step's time from this checkout's
-``figures.json``/``report.json`` status, whether the 27 claim verdicts are the same, and the largest
+``figures.json``, whether the 27 claim verdicts are the same, and the largest
 relative difference over the numbers of ``values.json`` (``scripts/compare_outputs.py``'s comparison).
 The goal of the batched engine's round: the report in ≤ 60 s on the project's 2-core machine.
 
@@ -45,11 +45,10 @@ def main() -> int:
     print(f"load average at the start: {os.getloadavg()[0]:.1f} (2-core machine)")
     t_after, after = timed_report(ROOT, tmp / "after", args.timeout)
     print(f"this checkout: full report in {t_after:.1f} s (goal <= 60 s)")
-    for name in ("computations.json", "figures.json"):
-        path = tmp / "after" / name
-        if path.exists():
-            steps = json.loads(path.read_text())
-            print(f"  {name}: " + ", ".join(f"{k} {v.get('seconds', '-')} s" for k, v in steps.items()))
+    record = json.loads((tmp / "after" / "figures.json").read_text())
+    for part in ("computations", "figures"):
+        print(f"  {part}: " + ", ".join(f"{k} {v.get('seconds', v.get('status'))} s"
+                                        for k, v in record.get(part, {}).items()))
     if args.before is None:
         return 0
     t_before, before = timed_report(args.before, tmp / "before", args.timeout)

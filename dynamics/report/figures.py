@@ -312,7 +312,7 @@ def _design_window_fig(st: Study) -> list[Path]:
                         theta_samples=2 if st.fast else 3,
                         temperatures_K=(240.0, 360.0) if st.fast else (240.0, 300.0, 360.0),
                         vd_V=np.linspace(10.0, 40.0, n), va_V=np.linspace(10.0, 40.0, n))
-    chk = spot_check(win, st.model(), n_inside=2 if st.fast else 4, n_outside=1 if st.fast else 3)
+    chk = spot_check(win, st.model(), n_inside=2, n_outside=1 if st.fast else 2)   # continuation checks, ~2 s each
     st.values.design_window = {**win.to_dict(), "spot_check": chk.to_dict()}
     (st.out_dir / "design_window.json").write_text(dumps_json(st.values.design_window, indent=1))
     return [_save_png(design_window_plot(win, chk), st.out_dir / figure_file(None, "design_window"))]

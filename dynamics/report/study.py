@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from dynamics.averaging.regions import classify_region
+from dynamics.batch.engine import classify_regions
 from dynamics.averaging.response import FrequencyResponse, frequency_response
 from dynamics.averaging.validity import RESPONSE_WINDOW
 from dynamics.core.model import GyroscopeModel, GyroscopeParameters
@@ -57,8 +57,9 @@ class Study:
         return self._responses[key]
 
     def region(self, vd: float, va: float, theta: float) -> str:
-        """The region (A-D) of (V_D, V_A) in V at θ in degrees."""
-        return classify_region(self.model(vd_V=vd, va_V=va, theta_deg=theta)).region
+        """The region (A-D, "-" outside the averaging) of (V_D, V_A) in V at θ in degrees, on the batched
+        engine (its agreement with the continuation classifier: docs/theory/batch.rst)."""
+        return str(classify_regions(self.model(), vd_V=vd, va_V=va, theta_deg=theta).region[()])
 
 
 def peak(resp: FrequencyResponse) -> tuple[float, float, float]:
