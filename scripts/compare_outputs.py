@@ -10,7 +10,7 @@ round-off) are skipped.
     (cd /tmp/gyrobeam-before && python3 -m venv .venv && .venv/bin/python -m pip install -q -e .)
     .venv/bin/python scripts/compare_outputs.py --before /tmp/gyrobeam-before [--tolerance 1e-9] [--report]
 
-``--report`` also runs the full ``dynamics report`` in both (4-8 min each) and compares its
+``--report`` also runs the full ``dynamics report`` in both (a few minutes each) and compares its
 ``values.json`` and every claim's verdict.
 
 Exit status 1 when a number differs by more than ``--tolerance`` (relative) or a command fails.

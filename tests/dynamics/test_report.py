@@ -196,7 +196,7 @@ README_SUMMARY = {"agrees": 23, "DISAGREES": 2, "not evaluated": 2}
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(1800)  # the full report: 4-8 min on this 2-core machine (451 s measured alone); 600 s is too tight
+@pytest.mark.timeout(1800)  # the full report: about 70 s alone on the 2-core machine, more under the suite's load
 def test_full_report_has_the_claims_summary_the_readme_states(tmp_path):
     """README: "of the 27 checkable claims, 23 agree, 2 are not evaluated ..., and 2 disagree" (claims
     12 and 24 disagree; 2 and 17 are not evaluated by the dynamics)."""
