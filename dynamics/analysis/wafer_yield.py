@@ -337,7 +337,7 @@ def sensitivity_over_temperature(model: GyroscopeModel, values: Mapping[str, Arr
                                  vd_V: Sequence[float] | Array, va_V: Sequence[float] | Array,
                                  temperatures_K: Sequence[float] | Array, reference_K: float = 300.0,
                                  rates_rad_per_s: Array = DEFAULT_RATES_RAD_PER_S,
-                                 force_law: str = "taylor") -> dict[str, Array]:
+                                 force_law: str = "taylor") -> dict[str, NDArray[Any]]:
     """S [m/(rad/s)], δ_NL and the sense amplitude at the largest rate ``A_s_m`` [m] of chips `values` at
     each temperature and voltage pair (vd_V[k], va_V[k]), arrays of shape (chips, temperatures, pairs):
     :func:`dynamics.analysis.temperature.temperature_stability` for every chip and pair at once (each chip

@@ -228,11 +228,14 @@ def _temperature_values(st: Study) -> TemperatureChecks:
                                        vd_V=[TABLE1_OPERATING_POINT["vd_V"]], va_V=[TABLE1_OPERATING_POINT["va_V"]],
                                        temperatures_K=T3, reference_K=300.0)
     change = out["A_s_m"][:, :, 0] / out["A_s_m"][:, 1:2, 0] - 1.0          # (chip, T)
-    by_factor = {f"{f:g}": [float(change[i, 0]), float(change[i, 2])] for i, f in enumerate(factors)}
+    def pair(i: int) -> list[float | None]:          # (240 K, 360 K); None where the sense output is missing
+        return [float(c) if math.isfinite(c) else None for c in (change[i, 0], change[i, 2])]
+
+    by_factor = {f"{f:g}": pair(i) for i, f in enumerate(factors)}
     return TemperatureChecks(temperature_table1=r.to_dict(), change_240K=r.change_at_240K,
                              change_360K=r.change_at_360K, kappa_table1=r.kappa,
                              peak_frequency_variation=r.peak_frequency_variation, change_by_force_factor=by_factor,
-                             change_xi_half_over_Q=[float(change[-1, 0]), float(change[-1, 2])])
+                             change_xi_half_over_Q=pair(len(factors)))
 
 
 def _fig19_values(st: Study) -> Fig19Fit:
