@@ -307,6 +307,19 @@ def _continue_set(system: ExtendedSystem, w0: Array, vd_range: tuple[float, floa
     return TransitionCurve(system.kind, Y[:, -1] * _VSCALE, Y[:, -2] * _VSCALE, Y[:, :-2], branch.end_reasons)
 
 
+def check_set_ranges(model: GyroscopeModel, vd_range_V: tuple[float, float], va_max_V: float) -> tuple[float, float]:
+    """(lo, hi) of `vd_range_V` [V] after checking 0 < lo < hi and 0 < `va_max_V`, both at most the model's
+    breakdown voltage; raises DynamicsError naming the value otherwise."""
+    lo, hi = (float(v) for v in vd_range_V)
+    v_max = model.max_voltage_V
+    if not (0 < lo < hi <= v_max):
+        raise DynamicsError(f"vd_range_V must satisfy 0 < lo < hi <= {v_max:.4g} V (the breakdown voltage of the "
+                            f"finger gap); got {vd_range_V!r}.")
+    if not (0 < va_max_V <= v_max):
+        raise DynamicsError(f"va_max_V must be in (0, {v_max:.4g}] V; got {va_max_V!r}.")
+    return lo, hi
+
+
 def transition_sets(model: GyroscopeModel, *, vd_range_V: tuple[float, float] = (2.0, 60.0),
                     va_max_V: float = 80.0, window: tuple[float, float] = REGION_WINDOW, force_law: str = "taylor",
                     ray_V: Array | None = None) -> TransitionSets:
@@ -330,13 +343,8 @@ def transition_sets(model: GyroscopeModel, *, vd_range_V: tuple[float, float] = 
         For a bad voltage range or ray: voltages must be > 0 and at most the model's
         :attr:`~dynamics.core.model.GyroscopeModel.max_voltage_V`.
     """
-    lo, hi = (float(v) for v in vd_range_V)
+    lo, hi = check_set_ranges(model, vd_range_V, va_max_V)
     v_max = model.max_voltage_V
-    if not (0 < lo < hi <= v_max):
-        raise DynamicsError(f"vd_range_V must satisfy 0 < lo < hi <= {v_max:.4g} V (the breakdown voltage of the "
-                            f"finger gap); got {vd_range_V!r}.")
-    if not (0 < va_max_V <= v_max):
-        raise DynamicsError(f"va_max_V must be in (0, {v_max:.4g}] V; got {va_max_V!r}.")
     grid = (np.geomspace(lo, min(hi, 0.5 * v_max), DEFAULT_RAY_POINTS) if ray_V is None
             else np.asarray(ray_V, dtype=float).ravel())
     if not (2 <= grid.size <= MAX_RAY_POINTS and np.all(np.isfinite(grid) & (grid > 0) & (2 * grid <= v_max))

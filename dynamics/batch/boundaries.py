@@ -32,7 +32,7 @@ from typing import Any, Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from dynamics.averaging.transition import TransitionCurve, TransitionSets
+from dynamics.averaging.transition import TransitionCurve, TransitionSets, check_set_ranges
 from dynamics.averaging.validity import REGION_WINDOW
 from dynamics.batch.coefficients import exact_series_order
 from dynamics.batch.engine import OUTSIDE, _cols, _Cols, _linear_state, pull_in_amplitudes, validity
@@ -41,7 +41,6 @@ from dynamics.batch.ranges import voltage_range
 from dynamics.batch.trace import OMEGA_MAX, CurveWalk, _evaluate, steady_state_at, walk
 from dynamics.core.electrostatics import check_force_law, taylor_coefficients
 from dynamics.core.model import GyroscopeModel
-from dynamics.errors import DynamicsError
 
 __all__ = ["transition_sets_engine", "TopologyBatch", "curve_topologies", "SET_SIDES", "solve_set", "fold_guess",
            "bisect_brackets", "BRACKET_RTOL", "CURVE_POINTS", "MAP_VD_POINTS", "MAP_VA_POINTS", "MAP_VA_DECADES",
@@ -352,13 +351,7 @@ def transition_sets_engine(model: GyroscopeModel, *, vd_range_V: tuple[float, fl
         device = voltage_range(model)
         vd_range_V = (device.lo_V, device.hi_V) if vd_range_V is None else vd_range_V
         va_max_V = device.hi_V if va_max_V is None else va_max_V
-    lo, hi = (float(v) for v in vd_range_V)
-    v_max = model.max_voltage_V
-    if not (0 < lo < hi <= v_max):
-        raise DynamicsError(f"vd_range_V must satisfy 0 < lo < hi <= {v_max:.4g} V (the breakdown voltage of the "
-                            f"finger gap); got {vd_range_V!r}.")
-    if not (0 < va_max_V <= v_max):
-        raise DynamicsError(f"va_max_V must be in (0, {v_max:.4g}] V; got {va_max_V!r}.")
+    lo, hi = check_set_ranges(model, vd_range_V, va_max_V)
     prob = _Problem(model, (lo, hi), float(va_max_V), window, force_law)
     vd_map = np.geomspace(lo, hi, MAP_VD_POINTS)
     va_map = prob.va_top(vd_map)[:, None] * np.geomspace(10.0 ** -MAP_VA_DECADES, 1.0, MAP_VA_POINTS)[None, :]
