@@ -37,8 +37,9 @@ logger = logging.getLogger("gyrobeam.service")
 #: Operating points of one regions request: a full one is a few seconds of work (docs/guide/timings.rst).
 MAX_REGION_POINTS = 2_000
 #: Chip-temperature points of one yield request (1,024 chips at 3 temperatures): chips times the operating
-#: temperatures each chip is analysed at. A full request is 5-15 s of work on the 2-core machine, quiet to
-#: loaded (docs/guide/timings.rst), about the default work deadline at worst. With ``target_half_width`` the bound holds for the worst case of the
+#: temperatures each chip is analysed at. A full request is about 0.5 s of work on the quiet 2-core machine
+#: with the compiled engine (1-2 s with the exact comb force, a few seconds loaded), well inside the default
+#: work deadline. With ``target_half_width`` the bound holds for the worst case of the
 #: stopping rule (:func:`worst_case_chips`).
 MAX_CHIP_TEMPERATURES = 3_072
 #: The stopping rule's target when a yield request gives neither ``samples`` nor ``target_half_width``
@@ -362,7 +363,12 @@ def _start_work_process(settings_json: str, dynamics_json: str, parent_pid: int)
     start_eval_process(settings_json, parent_pid)
     _PROCESS_SETTINGS.append(DynamicsSettings.from_json(dynamics_json))
     import dynamics.analysis.wafer_yield  # noqa: F401
-    import dynamics.batch.engine  # noqa: F401
+    from dynamics import GyroscopeModel
+    from dynamics.batch.engine import classify_regions
+
+    # one point through the compiled kernel: numba loads it from its cache (or compiles it once after an
+    # install, about 30 s) here, while this process still answers 503 "starting", not inside a request's deadline
+    classify_regions(GyroscopeModel(), vd_V=30.0, va_V=10.0)
 
 
 def _in_work_process(job: Any, raw: bytes) -> bytes:

@@ -213,20 +213,21 @@ def test_the_api_document_lists_and_describes_the_dynamics_endpoints(server, htt
 
 @pytest.mark.slow  # about 15 s: a server of its own, a yield stopped, a work process restarted
 def test_work_past_the_deadline_is_stopped_and_answered_504(start_server, http):
-    """With a 2 s work deadline a 3,072-chip yield (5-15 s of work) is answered 504 (never hangs),
-    /health answers meanwhile, and the stopped process is replaced: a small request succeeds after."""
-    server = start_server("--work-deadline", "2", "--no-access-log", command=("gyrobeam", "serve"))
+    """With a 0.2 s work deadline a full yield with the exact comb force (3,072 chip-temperatures, about 1 s of
+    work on the quiet machine) is answered 504 (never hangs), /health answers meanwhile, and the stopped
+    process is replaced: a small request succeeds after."""
+    server = start_server("--work-deadline", "0.2", "--no-access-log", command=("gyrobeam", "serve"))
     _wait_for_work_processes(server.port)
     started = time.monotonic()
     status, _, answer = _post(http, server.port, "/v1/yield", {"vd_V": 30, "va_V": 16, "device": "zhang2022",
+                                                              "force_law": "exact",
                                                               "samples": MAX_CHIP_TEMPERATURES, "spread": {
                                                                   "theta_deg": {"distribution": "uniform",
                                                                                 "low": -1, "high": 1}}})
     elapsed = time.monotonic() - started
-    # Tolerance: the deadline (2 s) plus the hop and the kill on a loaded 2-core machine: under 6 s, where the
-    # work itself would take about 10-20 s.
+    # Tolerance: the deadline (0.2 s) plus the hop and the kill on a loaded 2-core machine: under 6 s.
     assert status == 504 and answer["error"]["type"] == "deadline_exceeded" and elapsed < 6.0, (answer, elapsed)
-    assert "deadline of 2 s" in answer["error"]["message"]
+    assert "deadline of 0.2 s" in answer["error"]["message"]
     assert http(server.port, "GET", "/health", timeout=2.0)[0] == 200
     end = time.monotonic() + 30
     while True:  # the replacement process starts (a few seconds; 503 meanwhile), then answers within its deadline
@@ -238,7 +239,7 @@ def test_work_past_the_deadline_is_stopped_and_answered_504(start_server, http):
     assert "Traceback" not in server.log()
 
 
-@pytest.mark.slow  # about 15 s: a server of its own, ten requests held at their deadline
+@pytest.mark.slow  # about 15 s: a server of its own, ten heavy requests held
 def test_dynamics_requests_beyond_their_bound_are_answered_503_while_health_answers(start_server, http):
     """2 dynamics requests in flight and 8 waiting (WORK_PROCESSES, MAX_WORK_WAITING): the next is answered 503
     with Retry-After at once, /health within a second, and the stiffness eval still answers."""
@@ -248,12 +249,14 @@ def test_dynamics_requests_beyond_their_bound_are_answered_503_while_health_answ
 
     server = start_server("--work-deadline", "3", "--no-access-log", command=("gyrobeam", "serve"))
     _wait_for_work_processes(server.port)
-    heavy = {"vd_V": 30, "va_V": 16, "samples": MAX_CHIP_TEMPERATURES,
+    # each held request: the exact comb force over the full chip bound, about 1 s of work; ten of them on two
+    # processes keep both busy for the ~2 s the test needs
+    heavy = {"vd_V": 30, "va_V": 16, "samples": MAX_CHIP_TEMPERATURES, "force_law": "exact",
              "spread": {"theta_deg": {"distribution": "uniform", "low": -1, "high": 1}}}
     with ThreadPoolExecutor(WORK_PROCESSES + MAX_WORK_WAITING) as pool:
         held = [pool.submit(_post, http, server.port, "/v1/yield", heavy)
                 for _ in range(WORK_PROCESSES + MAX_WORK_WAITING)]
-        time.sleep(1.5)  # all of them admitted or waiting
+        time.sleep(0.3)  # all of them admitted or waiting, the first two still at work (about 1 s each)
         started = time.monotonic()
         status, headers, answer = _post(http, server.port, "/v1/regions", {"vd_V": 30, "va_V": 16})
         refused_in = time.monotonic() - started
@@ -265,8 +268,9 @@ def test_dynamics_requests_beyond_their_bound_are_answered_503_while_health_answ
     # Tolerances: a refusal and /health are answered on the loop, within 1 s even on a loaded machine.
     assert status == 503 and answer["error"]["type"] == "busy" and headers["retry-after"] == "1", answer
     assert refused_in < 1.0 and health == 200 and health_in < 1.0 and evaluated == 200
-    # The held ones end at their deadline (504) or, for those still waiting after 5 s, refused (503): none hangs.
-    assert set(outcomes) <= {503, 504} and outcomes.count(504) >= WORK_PROCESSES, outcomes
+    # The held ones are answered (200), stopped at their deadline (504) or, still waiting after 5 s, refused
+    # (503): none hangs, and at least the two that held the processes were answered one way or the other.
+    assert set(outcomes) <= {200, 503, 504} and outcomes.count(200) + outcomes.count(504) >= WORK_PROCESSES, outcomes
 
 
 def test_the_deadline_must_fit_in_the_response_deadline():
