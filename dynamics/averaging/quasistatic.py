@@ -80,11 +80,7 @@ def _integrate_pair(flow: SlowFlow, z: Array, sigma: float, rows: slice, a_lim: 
 
     def rhs(_t: float, y: Array) -> Array:
         base[rows] = y
-        # A trial stage of RK45 during a jump that pulls in can land far beyond X_p, where the comb force's
-        # polynomial overflows (inf, then inf - inf = NaN). Such a step's error estimate is not finite, so
-        # solve_ivp rejects it and shrinks the step: the values are never used, and the warning is noise.
-        with np.errstate(over="ignore", invalid="ignore"):
-            return _pair(flow, base, sigma, rows)[0] / Om
+        return _pair(flow, base, sigma, rows)[0] / Om
 
     def hit(_t: float, y: Array) -> float:
         return math.hypot(y[0], y[1]) - a_lim
@@ -95,7 +91,12 @@ def _integrate_pair(flow: SlowFlow, z: Array, sigma: float, rows: slice, a_lim: 
     out = z.copy()
     for _ in range(60):
         # loose tolerances are enough to reach the attractor's basin; Newton polishes the end state
-        sol = solve_ivp(rhs, (0.0, chunk), y, method="RK45", rtol=1e-6, atol=1e-9, events=hit)
+        # A trial stage of RK45 during a jump that pulls in can land far beyond X_p, where the comb force's
+        # polynomial overflows (inf, then inf - inf = NaN), or where the stages are finite but so large that
+        # the error norm itself overflows. Such a step's error estimate is not finite, so solve_ivp rejects it
+        # and shrinks the step: the values are never used, and the warnings are noise.
+        with np.errstate(over="ignore", invalid="ignore"):
+            sol = solve_ivp(rhs, (0.0, chunk), y, method="RK45", rtol=1e-6, atol=1e-9, events=hit)
         if sol.status == 1:
             return None
         y = sol.y[:, -1]
