@@ -29,7 +29,7 @@ echo "== 4/5 drive and sense frequency response at V_D = 30 V, V_A = 10 V, theta
 $py -m dynamics response --vd 30 --va 10 --theta 0 --surrogate quick@1 --store "$out/surrogates" \
     --plot "$out/figures/response_30V_10V_theta0.png" --json > "$out/response.json"
 
-echo "== 5/5 fast report: a subset of the paper's figures, the 27 claims, quick@1 vs the published fit (~2 min)" >&2
+echo "== 5/5 fast report: a subset of the paper's figures, the 27 claims, quick@1 vs the published fit (under a minute)" >&2
 $py -m dynamics report --fast --out "$out/report" --compare quick@1 --store "$out/surrogates" --json \
     > "$out/report.json"
 

@@ -63,7 +63,7 @@ def add_subcommands(sub: Any) -> None:
                             "claims.md / claims.json, values.json and figures.json (with each step's time) to "
                             "--out. Each step is logged on stderr with its time as it runs.",
                     example="report --out out/report --fast",
-                    expected_time="about 1-2 min for the full report, less with --fast")
+                    expected_time="about 70 s for the full report, 35 s with --fast")
     p.add_argument("--out", type=output_dir, required=True, help="output directory; required")
     add_model_options(p, vd=False, va=False, theta=False, temperature=False, omega_z=False, freeze=False,
                       extrapolate=False)
