@@ -25,11 +25,11 @@ import os
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from surrogate.errors import InvalidInputError, InvalidReferenceError, OutOfDomainError, SurrogateError
+from surrogate.errors import InvalidReferenceError, OutOfDomainError, SurrogateError
 from surrogate.numbers import shown
 from surrogate.service_work import (RETRY_AFTER_S, ApiError, Catalogue, ServiceSettings, check_counts, check_keys,
                                     json_kind, json_number, json_numbers, json_object, process_catalogue,
-                                    start_eval_process)
+                                    start_eval_process, surrogate_api_error)
 from surrogate.store import validate_name
 
 logger = logging.getLogger("gyrobeam.service")
@@ -385,14 +385,8 @@ def _in_work_process(job: Any, raw: bytes) -> bytes:
     except OutOfDomainError as err:
         raise ApiError(422, "out_of_domain", f"{err.where}; add \"extrapolate\": true to the body to evaluate "
                                              "anyway (regions only).") from None
-    except InvalidReferenceError as err:
-        raise ApiError(400, "invalid_reference", str(err)) from None
-    except InvalidInputError as err:
-        raise ApiError(400, "invalid_parameter", str(err)) from None
     except SurrogateError as err:
-        logger.error("refused dynamics request: %s", err)
-        raise ApiError(500, "stored_surrogate_refused", "the store cannot answer this request (details in the "
-                                                        "server log).") from None
+        raise surrogate_api_error(err, "dynamics request") from None
     except DeviceMismatchError as err:
         raise ApiError(422, "device_mismatch", str(err)) from None
     except (DynamicsError, GyrobaseError) as err:

@@ -405,19 +405,25 @@ def process_catalogue() -> "Catalogue":
     return _PROCESS_CATALOGUE[0]
 
 
+def surrogate_api_error(err: SurrogateError, work: str) -> ApiError:
+    """The answer to a surrogate error met doing `work` in a work process: 400 for a bad reference or
+    input; 500 for a stored surrogate that fails its checks (the details only in the log)."""
+    if isinstance(err, InvalidReferenceError):
+        return ApiError(400, "invalid_reference", str(err))
+    if isinstance(err, InvalidInputError):
+        return ApiError(400, "invalid_parameter", str(err))
+    logger.error("refused %s: %s", work, err)
+    return ApiError(500, "stored_surrogate_refused", "the store cannot answer this request (details in the "
+                                                     "server log).")
+
+
 def _in_eval_process(job: Any, *args: Any) -> bytes:
     """Run `job` with this process's catalogue; expected errors become :class:`ApiError` (picklable),
     as the application's exception handlers would word them."""
     try:
         return job(_PROCESS_CATALOGUE[0], *args)
-    except InvalidReferenceError as err:
-        raise ApiError(400, "invalid_reference", str(err)) from None
-    except InvalidInputError as err:
-        raise ApiError(400, "invalid_parameter", str(err)) from None
     except SurrogateError as err:
-        logger.error("refused eval: %s", err)
-        raise ApiError(500, "stored_surrogate_refused", "the store cannot answer this request (details in the "
-                                                        "server log).") from None
+        raise surrogate_api_error(err, "eval") from None
 
 
 class EvalPool:
